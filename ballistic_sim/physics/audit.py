@@ -1,0 +1,229 @@
+"""Opt-in invariant audit of a run, independent of the engine's own bookkeeping.
+
+It rebuilds every particle's piecewise trajectory from the event stream alone and checks:
+- every particle is ejected once and deposited once, and nothing is NaN or infinite;
+- every collision conserves momentum (relative 1e-12), loses exactly the kinetic energy its C_R
+  implies, and happens at contact;
+- at every event, no two airborne particles interpenetrate by more than ``TOLERANCE`` of their contact
+  distance;
+- after the run, brute force over all pairs of trajectory pieces: no pair ever came closer than contact
+  without a collision (a missed collision shows up as an interpenetration somewhere in between).
+Times are the engine's own clock (seconds since the first burst), which stays exact at late times.
+Pairs that overlap at the instant one of them is ejected are exempt until they separate: that is the
+engine's documented overlap policy (they pass through each other).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .ballistics import advance
+from .engine import BurstEvent, CollisionEvent, DepositEvent, Engine, Event
+
+TOLERANCE = 1e-9
+MOMENTUM_TOLERANCE = 1e-12
+
+
+class AuditError(AssertionError):
+    """The run broke an invariant; the message lists every violation found (first 20)."""
+
+
+class Audit:
+    def __init__(self, engine: Engine):
+        init = engine.initial
+        self._engine = engine
+        self._init = init
+        self._g = engine.config.gravity
+        self._ground = engine.config.ground_z
+        self._collisions_on = engine.config.collisions
+        self._mass = init.mass
+        self._radius = 0.5 * init.diameter
+        self._t_eject = init.t_eject - engine.origin
+        n = len(init)
+        self._ejected = np.zeros(n, dtype=np.int64)
+        self._deposited = np.zeros(n, dtype=np.int64)
+        # open piece of each airborne particle: anchor time, position, velocity
+        self._anchor_t = np.full(n, np.nan)
+        self._anchor_p = np.full((n, 3), np.nan)
+        self._anchor_v = np.full((n, 3), np.nan)
+        self._pieces: list[tuple] = []  # (id, t_start, t_end, p, v) of closed pieces
+        self._airborne: set[int] = set()
+        self._ghosts: set[tuple[int, int]] = set()
+        self.violations: list[str] = []
+        self.events = 0
+        self.max_overlap = 0.0
+        self.max_momentum_error = 0.0
+        self.max_energy_error = 0.0
+
+    # -- per event ---------------------------------------------------------------------------------
+    def __call__(self, event: Event) -> None:
+        self.events += 1
+        t = self._engine.now_local
+        if not np.isfinite(event.t):
+            self._fail(f"event time {event.t!r} is not finite")
+        if isinstance(event, BurstEvent):
+            for i in event.ids.tolist():
+                self._ejected[i] += 1
+                self._open(i, t, *self._initial_state(i))
+                self._airborne.add(i)
+        elif isinstance(event, DepositEvent):
+            i = event.id
+            self._deposited[i] += 1
+            if not (np.all(np.isfinite(event.position)) and np.all(np.isfinite(event.velocity))):
+                self._fail(f"deposit of {i} at t={event.t!r} is not finite")
+            if event.position[2] != self._ground:
+                self._fail(f"deposit of {i} at z={event.position[2]!r}, not on the ground")
+            self._close(i, t)
+            self._airborne.discard(i)
+        elif isinstance(event, CollisionEvent):
+            self._check_collision(event)
+            for k, p, v in ((event.i, event.position_i, event.velocity_i),
+                            (event.j, event.position_j, event.velocity_j)):
+                self._close(k, t)
+                self._open(k, t, p, v)
+        self._check_no_overlap(event, t)
+
+    def _initial_state(self, i):
+        return self._init.position[i], self._init.velocity[i]
+
+    def _open(self, i, t, p, v):
+        self._anchor_t[i], self._anchor_p[i], self._anchor_v[i] = t, p, v
+
+    def _close(self, i, t):
+        if np.isnan(self._anchor_t[i]):
+            self._fail(f"particle {i} has an event at t={t!r} while not airborne")
+            return
+        self._pieces.append((i, self._anchor_t[i], t, self._anchor_p[i].copy(), self._anchor_v[i].copy()))
+        self._anchor_t[i] = np.nan
+
+    def _check_collision(self, e: CollisionEvent) -> None:
+        mi, mj = self._mass[e.i], self._mass[e.j]
+        before = mi * e.velocity_before_i + mj * e.velocity_before_j
+        after = mi * e.velocity_i + mj * e.velocity_j
+        scale = mi * np.linalg.norm(e.velocity_before_i) + mj * np.linalg.norm(e.velocity_before_j)
+        err = float(np.linalg.norm(after - before) / scale) if scale > 0 else 0.0
+        self.max_momentum_error = max(self.max_momentum_error, err)
+        if not err <= MOMENTUM_TOLERANCE:
+            self._fail(f"collision {e.i}-{e.j} at t={e.t!r}: momentum error {err:.3g}")
+        ke = lambda m, v: 0.5 * m * float(v @ v)  # noqa: E731
+        ke_before = ke(mi, e.velocity_before_i) + ke(mj, e.velocity_before_j)
+        lost = ke_before - ke(mi, e.velocity_i) - ke(mj, e.velocity_j)
+        # energy implied by C_R, from the approach speed along the line of centres
+        u = float((e.velocity_before_i - e.velocity_before_j) @ e.normal)
+        mu = mi * mj / (mi + mj)
+        implied = 0.5 * mu * (1.0 - e.restitution**2) * u * u
+        energy_err = abs(lost - implied) / ke_before if ke_before > 0 else 0.0
+        self.max_energy_error = max(self.max_energy_error, energy_err)
+        if not energy_err <= 1e-9 or not abs(e.energy_lost - implied) <= 1e-12 * ke_before + 1e-300:
+            self._fail(f"collision {e.i}-{e.j} at t={e.t!r}: energy lost {lost!r}, C_R implies {implied!r}")
+        gap = np.linalg.norm(e.position_j - e.position_i) / (self._radius[e.i] + self._radius[e.j]) - 1.0
+        if not abs(gap) <= TOLERANCE:
+            self._fail(f"collision {e.i}-{e.j} at t={e.t!r} not at contact (relative gap {gap:.3g})")
+
+    def _check_no_overlap(self, event: Event, t: float) -> None:
+        ids = np.array(sorted(self._airborne), dtype=np.int64)
+        if len(ids) < 2 or not self._collisions_on:
+            return
+        p, _ = advance(self._anchor_p[ids], self._anchor_v[ids], t - self._anchor_t[ids], self._g)
+        a, b = np.triu_indices(len(ids), 1)
+        sigma = self._radius[ids[a]] + self._radius[ids[b]]
+        depth = 1.0 - np.linalg.norm(p[a] - p[b], axis=1) / sigma
+        deep = depth > TOLERANCE
+        pairs = set(zip(ids[a[deep]].tolist(), ids[b[deep]].tolist()))
+        # ghosts: pairs that overlapped at an ejection and have not yet separated
+        self._ghosts &= pairs
+        if isinstance(event, BurstEvent):
+            new = set(event.ids.tolist())
+            self._ghosts |= {pq for pq in pairs if pq[0] in new or pq[1] in new}
+        real = pairs - self._ghosts
+        shallow = depth[~deep]
+        if len(shallow):
+            self.max_overlap = max(self.max_overlap, float(shallow.max()))
+        for i, j in sorted(real)[:5]:
+            self._fail(f"particles {i} and {j} interpenetrate at t={event.t!r}")
+
+    # -- after the run -----------------------------------------------------------------------------
+    def finish(self) -> dict:
+        n = len(self._mass)
+        for name, counts in (("ejected", self._ejected), ("deposited", self._deposited)):
+            bad = np.flatnonzero(counts != 1)
+            if len(bad):
+                self._fail(f"{len(bad)} particles not {name} exactly once (e.g. id {bad[0]}: {counts[bad[0]]})")
+        if self._collisions_on:
+            self._brute_force_contacts()
+        if self.violations:
+            shown = self.violations[:20]
+            more = len(self.violations) - len(shown)
+            raise AuditError("\n".join(shown) + (f"\n... and {more} more" if more else ""))
+        return {
+            "events_checked": self.events,
+            "particles": n,
+            "pieces": len(self._pieces),
+            "max_contact_overlap": self.max_overlap,
+            "max_momentum_error": self.max_momentum_error,
+            "max_energy_error": self.max_energy_error,
+        }
+
+    def _brute_force_contacts(self) -> None:
+        """Closest approach of every pair of trajectory pieces over their common time span."""
+        if not self._pieces:
+            return
+        pid = np.array([q[0] for q in self._pieces])
+        t_start = np.array([q[1] for q in self._pieces])
+        t_end = np.array([q[2] for q in self._pieces])
+        p = np.array([q[3] for q in self._pieces])
+        v = np.array([q[4] for q in self._pieces])
+        a, b = np.triu_indices(len(pid), 1)
+        lo, hi = np.maximum(t_start[a], t_start[b]), np.minimum(t_end[a], t_end[b])
+        keep = (pid[a] != pid[b]) & (lo <= hi)
+        a, b, lo, hi = a[keep], b[keep], lo[keep], hi[keep]
+        pa, va = advance(p[a], v[a], lo - t_start[a], self._g)
+        pb, vb = advance(p[b], v[b], lo - t_start[b], self._g)
+        dr, dv = pa - pb, va - vb
+        dvv = np.einsum("ij,ij->i", dv, dv)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.clip(np.where(dvv > 0, -np.einsum("ij,ij->i", dr, dv) / dvv, 0.0), 0.0, hi - lo)
+        closest = np.linalg.norm(dr + dv * s[:, None], axis=1)
+        sigma = self._radius[pid[a]] + self._radius[pid[b]]
+        suspects = np.flatnonzero(closest < sigma * (1.0 - TOLERANCE))
+        pairs = sorted({(min(pid[a[k]], pid[b[k]]), max(pid[a[k]], pid[b[k]])) for k in suspects.tolist()})
+        for i, j in pairs:
+            self._check_pair_sequentially(i, j)
+
+    def _check_pair_sequentially(self, i: int, j: int) -> None:
+        """Walk one pair's common spans in time order, applying the ejection-overlap exemption."""
+        pieces_i = [q for q in self._pieces if q[0] == i]
+        pieces_j = [q for q in self._pieces if q[0] == j]
+        spans = []
+        for qi in pieces_i:
+            for qj in pieces_j:
+                lo, hi = max(qi[1], qj[1]), min(qi[2], qj[2])
+                if lo <= hi:
+                    spans.append((lo, hi, qi, qj))
+        spans.sort(key=lambda s: (s[0], s[1]))
+        sigma = self._radius[i] + self._radius[j]
+        limit = sigma * (1.0 - TOLERANCE)
+        first_common = max(self._t_eject[i], self._t_eject[j])
+        ghost = False
+        for lo, hi, qi, qj in spans:
+            pa, va = advance(qi[3], qi[4], lo - qi[1], self._g)
+            pb, vb = advance(qj[3], qj[4], lo - qj[1], self._g)
+            dr, dv = pa - pb, va - vb
+            if lo == first_common and np.linalg.norm(dr) < limit:
+                ghost = True
+            dvv = float(dv @ dv)
+            if ghost:
+                # leaves the overlap at the larger root of |dr + dv s| = limit, if within the span
+                b_, c_ = float(dr @ dv), float(dr @ dr) - limit * limit
+                exit_s = (-b_ + np.sqrt(max(b_ * b_ - dvv * c_, 0.0))) / dvv if dvv > 0 else np.inf
+                if exit_s <= hi - lo:
+                    ghost = False
+                continue  # once out, linear relative motion cannot bring it back within this span
+            s = min(max(-float(dr @ dv) / dvv, 0.0), hi - lo) if dvv > 0 else 0.0
+            closest = float(np.linalg.norm(dr + dv * s))
+            if closest < limit:
+                self._fail(f"missed collision: {i} and {j} reach {closest / sigma:.12g} of contact "
+                           f"distance at t={lo + s!r} with no collision")
+                return
+
+    def _fail(self, message: str) -> None:
+        self.violations.append(message)

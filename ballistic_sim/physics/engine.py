@@ -1,0 +1,247 @@
+"""The discrete-event simulation (paper §2.3): burst, collision and deposition events in time order.
+
+State is kept as flat arrays (one row per particle): each particle's trajectory is anchored at its
+last event and is exact in between. Scheduled events carry the versions of the particles they involve;
+any later event of a particle bumps its version, so outdated events are recognised and dropped when
+popped instead of being searched for in the queue.
+
+Ties at one instant are processed in a fixed order: bursts, then depositions, then collisions, then
+by particle ids. So a particle reaching the ground at the exact time of a contact is deposited first.
+
+The engine knows nothing about outputs: ``events()`` yields typed events with their exact sim time,
+``airborne_state(t)`` answers where every airborne bomb is at any instant up to the next event.
+"""
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+from typing import Iterator, Union
+
+import numpy as np
+
+from .ballistics import advance, time_to_ground
+from .collide import contact_times, respond
+from .sampling import InitialState
+
+BURST, DEPOSIT, COLLISION = 0, 1, 2
+PENDING, AIRBORNE, DEPOSITED = 0, 1, 2
+
+
+class EventStormError(RuntimeError):
+    """More events than the scene's limit: a watchdog against runaway event sequences."""
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    gravity: float = 9.81
+    ground_z: float = 0.0
+    collisions: bool = True
+    restitution: float = 1.0
+    elastic_below: float = 1e-3
+    max_events: int = 0  # 0: automatic bound, see Engine.max_events
+
+    @classmethod
+    def from_scene(cls, scene, collisions: bool | None = None) -> "EngineConfig":
+        c = scene.collisions
+        return cls(
+            gravity=scene.gravity,
+            ground_z=scene.ground.z,
+            collisions=c.enabled if collisions is None else collisions,
+            restitution=c.restitution,
+            elastic_below=c.elastic_below,
+            max_events=scene.limits.max_events,
+        )
+
+
+@dataclass(frozen=True)
+class BurstEvent:
+    t: float
+    burst: int
+    ids: np.ndarray
+
+
+@dataclass(frozen=True)
+class DepositEvent:
+    t: float
+    id: int
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+@dataclass(frozen=True)
+class CollisionEvent:
+    t: float
+    i: int
+    j: int
+    point: np.ndarray  # contact point, on the line of centres
+    normal: np.ndarray  # unit vector from i to j
+    normal_speed: float
+    energy_lost: float
+    restitution: float  # C_R applied (1.0 where the collapse guard made it elastic)
+    same_burst: bool
+    position_i: np.ndarray
+    position_j: np.ndarray
+    velocity_before_i: np.ndarray
+    velocity_before_j: np.ndarray
+    velocity_i: np.ndarray
+    velocity_j: np.ndarray
+
+
+Event = Union[BurstEvent, DepositEvent, CollisionEvent]
+
+
+class Engine:
+    """One eruption. Iterate ``events()`` once to run it."""
+
+    def __init__(self, initial: InitialState, config: EngineConfig):
+        n = len(initial)
+        self.initial = initial
+        self.config = config
+        self._g = config.gravity
+        # Internal clock starts at the first burst, so a late eruption keeps small, exact times.
+        self.origin = float(initial.burst_times[0]) if n else 0.0
+        self._t0 = np.zeros(n)
+        self._p0 = initial.position.copy()
+        self._v0 = initial.velocity.copy()
+        self._radius = 0.5 * initial.diameter
+        self._mass = initial.mass
+        self._burst_of = initial.burst
+        self._status = np.full(n, PENDING, dtype=np.int8)
+        self._version = np.zeros(n, dtype=np.int64)
+        self._t_land = np.full(n, np.inf)
+        self.n_collisions = np.zeros(n, dtype=np.int64)
+        self._members = np.split(np.argsort(initial.burst, kind="stable"),
+                                 np.cumsum(np.bincount(initial.burst, minlength=len(initial.burst_times)))[:-1])
+        self._queue: list[tuple] = [
+            (float(t) - self.origin, BURST, b, -1, 0, 0, 0.0, 0.0) for b, t in enumerate(initial.burst_times)
+        ]
+        heapq.heapify(self._queue)
+        self.now = self.origin
+        self.now_local = 0.0
+        self.processed = 0
+        self.stale = 0
+        self.guarded = 0  # collisions made elastic by the collapse guard
+        self.max_events = config.max_events or 1000 * n + 100_000
+
+    # -- queries -----------------------------------------------------------------------------------
+    def airborne_state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Ids, positions and velocities of the airborne particles at sim time ``t``.
+
+        Exact for any ``t`` between the last processed event and the next one.
+        """
+        ids = np.flatnonzero(self._status == AIRBORNE)
+        p, v = advance(self._p0[ids], self._v0[ids], (t - self.origin) - self._t0[ids], self._g)
+        return ids, p, v
+
+    @property
+    def next_event_time(self) -> float:
+        """Sim time of the next queued event (possibly outdated, so a lower bound); inf when done."""
+        return self._queue[0][0] + self.origin if self._queue else np.inf
+
+    # -- the loop ----------------------------------------------------------------------------------
+    def events(self) -> Iterator[Event]:
+        queue, version = self._queue, self._version
+        while queue:
+            t, kind, a, b, va, vb, t_ref, tau = heapq.heappop(queue)
+            if kind != BURST and (version[a] != va or (kind == COLLISION and version[b] != vb)):
+                self.stale += 1
+                continue
+            self.processed += 1
+            if self.processed > self.max_events:
+                raise EventStormError(
+                    f"more than {self.max_events} events at t = {t + self.origin:.9g} s: raise limits.max_events "
+                    "if this scene really needs them"
+                )
+            self.now_local = t  # exact; `now` (absolute) is rounded at late times
+            self.now = t + self.origin
+            if kind == BURST:
+                yield self._burst(a, t)
+            elif kind == DEPOSIT:
+                yield self._deposit(a, t_ref, tau)
+            else:
+                event = self._collide(a, b, t_ref, tau)
+                if event is None:  # a grazing touch that rounding put on the separating side
+                    self.processed -= 1
+                    continue
+                yield event
+
+    # -- event handlers ----------------------------------------------------------------------------
+    def _burst(self, b: int, t: float) -> BurstEvent:
+        ids = self._members[b]
+        self._t0[ids] = t
+        self._status[ids] = AIRBORNE
+        self._schedule_deposits(ids)
+        if self.config.collisions:
+            self._schedule_collisions(ids, t)
+        return BurstEvent(t=t + self.origin, burst=b, ids=ids)
+
+    def _deposit(self, i: int, t_ref: float, tau: float) -> DepositEvent:
+        p, v = advance(self._p0[i], self._v0[i], tau, self._g)
+        p[2] = self.config.ground_z  # the analytic root lands exactly on the plane
+        self._status[i] = DEPOSITED
+        self._version[i] += 1
+        return DepositEvent(t=t_ref + tau + self.origin, id=i, position=p, velocity=v)
+
+    def _collide(self, i: int, j: int, t_ref: float, tau: float) -> CollisionEvent | None:
+        t0, g = self._t0, self._g
+        pi, vi = advance(self._p0[i], self._v0[i], (t_ref - t0[i]) + tau, g)
+        pj, vj = advance(self._p0[j], self._v0[j], (t_ref - t0[j]) + tau, g)
+        d = pj - pi
+        normal = d / np.sqrt(d @ d)
+        impulse = respond(vi, vj, self._mass[i], self._mass[j], normal,
+                          self.config.restitution, self.config.elastic_below)
+        if impulse is None:
+            return None
+        t = t_ref + tau
+        pair = np.array([i, j])
+        t0[pair] = t
+        self._p0[pair] = pi, pj
+        self._v0[pair] = impulse.v1, impulse.v2
+        self._version[pair] += 1
+        self.n_collisions[pair] += 1
+        self.guarded += impulse.restitution != self.config.restitution
+        self._schedule_deposits(pair)
+        self._schedule_collisions(pair, t, exclude_pair=True)
+        return CollisionEvent(
+            t=t + self.origin, i=i, j=j,
+            point=pi + self._radius[i] * normal, normal=normal,
+            normal_speed=impulse.normal_speed, energy_lost=impulse.energy_lost,
+            restitution=impulse.restitution, same_burst=bool(self._burst_of[i] == self._burst_of[j]),
+            position_i=pi, position_j=pj, velocity_before_i=vi, velocity_before_j=vj,
+            velocity_i=impulse.v1, velocity_j=impulse.v2,
+        )
+
+    # -- scheduling --------------------------------------------------------------------------------
+    def _schedule_deposits(self, ids: np.ndarray) -> None:
+        """Landing of particles just (re-)anchored at their current time."""
+        tau = time_to_ground(self._p0[ids, 2], self._v0[ids, 2], self.config.ground_z, self._g)
+        t0 = self._t0[ids]
+        self._t_land[ids] = t0 + tau
+        for i, t, dt in zip(ids.tolist(), t0.tolist(), tau.tolist()):
+            heapq.heappush(self._queue, (t + dt, DEPOSIT, i, -1, int(self._version[i]), 0, t, dt))
+
+    def _schedule_collisions(self, changed: np.ndarray, t: float, exclude_pair: bool = False) -> None:
+        """Future contacts of the particles in ``changed`` (anchored at ``t``) with every airborne one.
+
+        This is the paper's all-pairs update, O(airborne) per changed particle. A pair that just
+        collided is not re-tested: it is at contact and separating (or, for C_R = 0, sliding), so a
+        rounding-level root at tau = 0 would be a phantom repeat.
+        """
+        airborne = np.flatnonzero(self._status == AIRBORNE)
+        done = np.zeros(len(self._status), dtype=bool)  # pairs within `changed` are tested once
+        if exclude_pair:
+            done[changed] = True
+        for c in changed.tolist():
+            done[c] = True
+            partners = airborne[~done[airborne]]
+            if len(partners) == 0:
+                continue
+            pj, vj = advance(self._p0[partners], self._v0[partners], t - self._t0[partners], self._g)
+            tau = contact_times(self._p0[c] - pj, self._v0[c] - vj, self._radius[c] + self._radius[partners])
+            t_hit = t + tau
+            ok = t_hit < np.minimum(self._t_land[c], self._t_land[partners])
+            vc = int(self._version[c])
+            for p, th, dt in zip(partners[ok].tolist(), t_hit[ok].tolist(), tau[ok].tolist()):
+                vp = int(self._version[p])
+                entry = (th, COLLISION, c, p, vc, vp, t, dt) if c < p else (th, COLLISION, p, c, vp, vc, t, dt)
+                heapq.heappush(self._queue, entry)
