@@ -133,36 +133,50 @@ class Engine:
         p, v = advance(self._p0[ids], self._v0[ids], (t - self.origin) - self._t0[ids], self._g)
         return ids, p, v
 
-    @property
     def next_event_time(self) -> float:
-        """Sim time of the next queued event (possibly outdated, so a lower bound); inf when done."""
-        return self._queue[0][0] + self.origin if self._queue else np.inf
-
-    # -- the loop ----------------------------------------------------------------------------------
-    def events(self) -> Iterator[Event]:
+        """Sim time of the next valid event (outdated queue entries are dropped); inf when done."""
         queue, version = self._queue, self._version
         while queue:
-            t, kind, a, b, va, vb, t_ref, tau = heapq.heappop(queue)
-            if kind != BURST and (version[a] != va or (kind == COLLISION and version[b] != vb)):
-                self.stale += 1
-                continue
-            self.processed += 1
-            if self.processed > self.max_events:
-                raise EventStormError(
-                    f"more than {self.max_events} events at t = {t + self.origin:.9g} s: raise limits.max_events "
-                    "if this scene really needs them"
-                )
-            self.now_local = t  # exact; `now` (absolute) is rounded at late times
-            self.now = t + self.origin
-            if kind == BURST:
-                yield self._burst(a, t)
-            elif kind == DEPOSIT:
-                yield self._deposit(a, t_ref, tau)
-            else:
-                event = self._collide(a, b, t_ref, tau)
-                if event is None:  # a grazing touch that rounding put on the separating side
-                    self.processed -= 1
-                    continue
+            _, kind, a, b, va, vb, _, _ = queue[0]
+            if kind == BURST or (version[a] == va and (kind != COLLISION or version[b] == vb)):
+                return queue[0][0] + self.origin
+            heapq.heappop(queue)
+            self.stale += 1
+        return np.inf
+
+    @property
+    def done(self) -> bool:
+        return self.next_event_time() == np.inf
+
+    # -- the loop ----------------------------------------------------------------------------------
+    def step(self) -> Event | None:
+        """Process the next valid event and return it; None if it changed nothing (a grazing touch
+        that rounding put on the separating side) or if the eruption is over."""
+        if self.next_event_time() == np.inf:
+            return None
+        t, kind, a, b, _, _, t_ref, tau = heapq.heappop(self._queue)
+        self.processed += 1
+        if self.processed > self.max_events:
+            raise EventStormError(
+                f"more than {self.max_events} events at t = {t + self.origin:.9g} s: raise limits.max_events "
+                "if this scene really needs them"
+            )
+        self.now_local = t  # exact; `now` (absolute) is rounded at late times
+        self.now = t + self.origin
+        if kind == BURST:
+            return self._burst(a, t)
+        if kind == DEPOSIT:
+            return self._deposit(a, t_ref, tau)
+        event = self._collide(a, b, t_ref, tau)
+        if event is None:
+            self.processed -= 1
+        return event
+
+    def events(self) -> Iterator[Event]:
+        """Run the eruption to its end, yielding every event in time order."""
+        while not self.done:
+            event = self.step()
+            if event is not None:
                 yield event
 
     # -- event handlers ----------------------------------------------------------------------------
