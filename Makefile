@@ -29,13 +29,26 @@ all: test
 # console scripts pip writes to .venv/bin (a legacy `setup.py develop` would follow setup.cfg and put
 # them in .venv/lib/ballistic_sim); `--no-build-isolation` builds with the pinned setuptools.
 .venv: $(STAMP)
-$(STAMP): requirements.txt constraints.txt setup.py setup.cfg package.xml
+$(STAMP): requirements.txt constraints.txt setup.py setup.cfg package.xml scripts/ament_prefix.sh
 	@test -n "$(PYTHON)" || { echo "error: no CPython 3.12 found on PATH or under pyenv;" \
 	  "install one (pyenv install 3.12) or run make PYTHON=/path/to/python3.12" >&2; exit 1; }
 	@echo "using $(PYTHON)"
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(PIP) install --progress-bar off -r requirements.txt
 	$(PIP) install --no-deps --no-build-isolation --use-pep517 -e .
+	bash scripts/ament_prefix.sh $(VENV)
+	@touch $@
+
+# The ROS 2 interface package msg_defs/ballistic_sim_msgs, built by colcon into the .venv's own
+# prefix (scripts/build_msgs.sh says how, and which fixes the PyPI wheels need). It needs the
+# installed venv, so it comes after $(STAMP), and is rebuilt when its sources or the venv change.
+MSGS_STAMP := $(VENV)/.msgs-built
+MSG_SOURCES := $(shell find msg_defs -type f 2>/dev/null)
+.PHONY: msgs
+msgs: $(MSGS_STAMP)
+.venv demo test: $(MSGS_STAMP)
+$(MSGS_STAMP): $(STAMP) scripts/build_msgs.sh $(MSG_SOURCES)
+	bash scripts/build_msgs.sh $(VENV)
 	@touch $@
 
 demo: $(STAMP)

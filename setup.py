@@ -36,6 +36,7 @@ setup(
     entry_points={
         "console_scripts": [
             "ballistic-sim = ballistic_sim.cli:main",
+            "eruption = ballistic_sim.ros.eruption_node:main",
         ],
     },
 )

@@ -12,6 +12,13 @@ class CliError(Exception):
     """A user error: printed as one line, exit status 2."""
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (the usage block is in --help)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def _simulate(args: argparse.Namespace) -> None:
     from .io.tables import write_json, write_table
     from .physics.records import COLLISION_COLUMNS, DEPOSIT_COLUMNS
@@ -71,7 +78,7 @@ def _seed(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="ballistic-sim",
         description="Volcanic ballistic bombs with in-flight collisions (Tsunematsu et al. 2014), "
                     "simulated exactly with discrete events.",

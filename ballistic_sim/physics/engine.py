@@ -130,7 +130,10 @@ class Engine:
         Exact for any ``t`` between the last processed event and the next one.
         """
         ids = np.flatnonzero(self._status == AIRBORNE)
-        p, v = advance(self._p0[ids], self._v0[ids], (t - self.origin) - self._t0[ids], self._g)
+        # At the current event use the exact engine clock: `now` is rounded to ulp(t) at late times
+        # (1.9e-9 s at 1e7 s), and `now - origin` would put the particles off contact by ~v*ulp.
+        local = self.now_local if t == self.now else t - self.origin
+        p, v = advance(self._p0[ids], self._v0[ids], local - self._t0[ids], self._g)
         return ids, p, v
 
     def next_event_time(self) -> float:

@@ -1,0 +1,185 @@
+"""Engine records -> ROS 2 messages. Thin and stateless apart from the marker bookkeeping."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Vector3
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ballistic_sim_msgs.msg import Burst, Collision, Deposit
+
+from ..physics.engine import BurstEvent, CollisionEvent, DepositEvent
+from ..physics.sampling import InitialState
+from ..physics.timeline import StateTick
+
+
+def to_time(t: float) -> Time:
+    """Sim seconds -> builtin_interfaces/Time, rounded to the nearest nanosecond."""
+    if not (t >= 0.0 and math.isfinite(t)):
+        raise ValueError(f"sim time must be finite and >= 0, got {t!r}")
+    sec = math.floor(t)
+    nanosec = round((t - sec) * 1e9)
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return Time(sec=int(sec), nanosec=int(nanosec))
+
+
+def to_seconds(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def header(t: float, frame_id: str) -> Header:
+    return Header(stamp=to_time(t), frame_id=frame_id)
+
+
+def clock(t: float) -> Clock:
+    return Clock(clock=to_time(t))
+
+
+def _point(p) -> Point:
+    return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
+def _vector(v) -> Vector3:
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def burst_msg(event: BurstEvent, initial: InitialState, frame_id: str) -> Burst:
+    ids = event.ids
+    return Burst(
+        header=header(event.t, frame_id), burst=int(event.burst), ids=ids.astype(np.uint32).tolist(),
+        positions=[_point(p) for p in initial.position[ids]],
+        velocities=[_vector(v) for v in initial.velocity[ids]],
+        diameters=initial.diameter[ids].tolist(), densities=initial.density[ids].tolist(),
+        masses=initial.mass[ids].tolist(),
+    )
+
+
+def collision_msg(event: CollisionEvent, frame_id: str) -> Collision:
+    return Collision(
+        header=header(event.t, frame_id), i=event.i, j=event.j, point=_point(event.point),
+        normal=_vector(event.normal), normal_speed=event.normal_speed, energy_lost=event.energy_lost,
+        restitution=event.restitution, same_burst=event.same_burst,
+        velocity_before_i=_vector(event.velocity_before_i), velocity_before_j=_vector(event.velocity_before_j),
+        velocity_after_i=_vector(event.velocity_i), velocity_after_j=_vector(event.velocity_j),
+    )
+
+
+def deposit_msg(event: DepositEvent, initial: InitialState, n_collisions: int, frame_id: str) -> Deposit:
+    i = event.id
+    mass = float(initial.mass[i])
+    speed = float(np.linalg.norm(event.velocity))
+    return Deposit(
+        header=header(event.t, frame_id), id=i, burst=int(initial.burst[i]),
+        position=_point(event.position), velocity=_vector(event.velocity),
+        diameter=float(initial.diameter[i]), mass=mass, impact_speed=speed,
+        impact_energy=0.5 * mass * speed * speed, distance=float(math.hypot(event.position[0], event.position[1])),
+        n_collisions=int(n_collisions), t_eject=float(initial.t_eject[i]),
+    )
+
+
+# -- PointCloud2 ----------------------------------------------------------------------------------
+# float32 like every point cloud RViz and Foxglove draw (exact float64 states are on the event topics).
+CLOUD_FIELDS = (("x", np.float32), ("y", np.float32), ("z", np.float32), ("vx", np.float32),
+                ("vy", np.float32), ("vz", np.float32), ("radius", np.float32), ("mass", np.float32),
+                ("id", np.uint32), ("burst", np.uint32), ("collisions", np.uint32))
+CLOUD_DTYPE = np.dtype(list(CLOUD_FIELDS))
+_DATATYPE = {np.dtype(np.float32): PointField.FLOAT32, np.dtype(np.uint32): PointField.UINT32}
+
+
+def cloud_fields() -> list[PointField]:
+    return [PointField(name=name, offset=CLOUD_DTYPE.fields[name][1], datatype=_DATATYPE[np.dtype(t)], count=1)
+            for name, t in CLOUD_FIELDS]
+
+
+def point_cloud(tick: StateTick, initial: InitialState, n_collisions: np.ndarray, frame_id: str) -> PointCloud2:
+    """All airborne bombs at the tick, filled column by column from numpy (no per-point Python)."""
+    ids = tick.ids
+    rows = np.empty(len(ids), dtype=CLOUD_DTYPE)
+    for k, name in enumerate(("x", "y", "z")):
+        rows[name] = tick.position[:, k]
+        rows["v" + name] = tick.velocity[:, k]
+    rows["radius"] = 0.5 * initial.diameter[ids]
+    rows["mass"] = initial.mass[ids]
+    rows["id"] = ids
+    rows["burst"] = initial.burst[ids]
+    rows["collisions"] = n_collisions[ids]
+    msg = PointCloud2(header=header(tick.t, frame_id), height=1, width=len(ids), fields=cloud_fields(),
+                      is_bigendian=False, point_step=CLOUD_DTYPE.itemsize,
+                      row_step=CLOUD_DTYPE.itemsize * len(ids), is_dense=True)
+    msg.data = rows.tobytes()
+    return msg
+
+
+def cloud_to_array(msg: PointCloud2) -> np.ndarray:
+    """Inverse of point_cloud, for subscribers and tests."""
+    return np.frombuffer(bytes(msg.data), dtype=CLOUD_DTYPE, count=msg.width * msg.height)
+
+
+# -- markers ----------------------------------------------------------------------------------------
+def collision_colour(n: int) -> ColorRGBA:
+    """Orange for a bomb that never collided, through red to magenta after 4+ collisions."""
+    k = min(n, 4) / 4.0
+    return ColorRGBA(r=1.0, g=0.55 * (1.0 - k), b=0.8 * k, a=1.0)
+
+
+class MarkerBook:
+    """Builds MarkerArrays: one sphere per airborne bomb (ns 'bombs', id = bomb id), a short flash per
+    collision (ns 'collisions', with a lifetime), and deposits kept on the ground (ns 'deposits').
+    Bombs that land are DELETEd, so no marker outlives its bomb; `reset()` clears everything."""
+
+    FLASH_LIFETIME_S = 0.3
+
+    def __init__(self, initial: InitialState, frame_id: str):
+        self.initial = initial
+        self.frame_id = frame_id
+        self._landed: list[DepositEvent] = []
+        self._flashes: list[CollisionEvent] = []
+        self._collision_count = 0
+
+    def on_event(self, event) -> None:
+        if isinstance(event, DepositEvent):
+            self._landed.append(event)
+        elif isinstance(event, CollisionEvent):
+            self._flashes.append(event)
+
+    def _marker(self, t, ns, ident, kind, action, position, diameter, colour, lifetime=0.0) -> Marker:
+        m = Marker(header=header(t, self.frame_id), ns=ns, id=int(ident), type=kind, action=action)
+        m.pose.position = _point(position)
+        m.pose.orientation.w = 1.0
+        m.scale = Vector3(x=float(diameter), y=float(diameter), z=float(diameter))
+        m.color = colour
+        if lifetime:
+            sec = int(lifetime)
+            m.lifetime.sec, m.lifetime.nanosec = sec, int(round((lifetime - sec) * 1e9))
+        return m
+
+    def tick(self, tick: StateTick, n_collisions: np.ndarray) -> MarkerArray:
+        t, d = tick.t, self.initial.diameter
+        markers = [self._marker(t, "bombs", i, Marker.SPHERE, Marker.ADD, p, d[i], collision_colour(n_collisions[i]))
+                   for i, p in zip(tick.ids.tolist(), tick.position)]
+        for e in self._landed:
+            gone = Marker(header=header(t, self.frame_id), ns="bombs", id=e.id, action=Marker.DELETE)
+            markers.append(gone)
+            markers.append(self._marker(t, "deposits", e.id, Marker.CYLINDER, Marker.ADD, e.position,
+                                        d[e.id], collision_colour(n_collisions[e.id])))
+            markers[-1].scale.z = 0.05
+        for e in self._flashes:
+            markers.append(self._marker(t, "collisions", self._collision_count, Marker.SPHERE, Marker.ADD, e.point,
+                                        2.0 * (d[e.i] + d[e.j]), ColorRGBA(r=1.0, g=1.0, b=0.6, a=0.8),
+                                        self.FLASH_LIFETIME_S))
+            self._collision_count += 1
+        self._landed.clear()
+        self._flashes.clear()
+        return MarkerArray(markers=markers)
+
+    def reset(self, t: float) -> MarkerArray:
+        self._landed.clear()
+        self._flashes.clear()
+        self._collision_count = 0
+        return MarkerArray(markers=[Marker(header=header(t, self.frame_id), action=Marker.DELETEALL)])

@@ -1,0 +1,271 @@
+"""`ros2 run ballistic_sim eruption`: the DES streamed as ROS 2 topics in simulated time.
+
+A thin shell: parameters in, messages out. The physics is the plain engine; `Timeline` merges its
+events with state ticks; this node only paces that stream against the wall clock and publishes it.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+import os
+import tempfile
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
+from std_srvs.srv import SetBool, Trigger
+from visualization_msgs.msg import MarkerArray
+
+from ballistic_sim_msgs.msg import Burst, Collision, Deposit, EruptionStatus
+
+from ..config_files import DEFAULT_SCENE, resolve_scene_path
+from ..physics.engine import BurstEvent, CollisionEvent, DepositEvent, Engine, EngineConfig
+from ..physics.sampling import sample
+from ..physics.scene import Scene, SceneError, apply_overrides, load_scene
+from ..physics.timeline import StateTick, Timeline
+from . import conversions as conv
+
+EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+CALLBACK_BUDGET_S = 0.02  # wall time per timer callback before yielding to services
+
+
+class ParameterError(ValueError):
+    """A parameter value the node refuses; it does not start."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    scene: Scene
+    scene_path: str
+    seed: int
+    real_time_factor: float
+    state_rate: float
+    publish_clock: bool
+    frame_id: str
+    collisions: bool
+    loop: bool
+    wait_for_subscribers: int
+
+
+PARAMETERS = {  # name: (default, type)
+    "scene": (str(DEFAULT_SCENE), str),
+    "seed": (-1, int),  # -1: the scene's own seed
+    "real_time_factor": (1.0, float),
+    "state_rate": (50.0, float),
+    "publish_clock": (True, bool),
+    "frame_id": ("vent", str),
+    "collisions": (True, bool),
+    "loop": (False, bool),
+    "wait_for_subscribers": (0, int),
+}
+
+
+def parse_settings(values: dict) -> Settings:
+    """Validate every parameter at once; raise ParameterError naming the parameter."""
+    for name, (_, kind) in PARAMETERS.items():
+        v = values[name]
+        ok = isinstance(v, kind) and not (kind is int and isinstance(v, bool))
+        if kind is float and isinstance(v, int) and not isinstance(v, bool):
+            values[name] = v = float(v)
+            ok = True
+        if not ok:
+            raise ParameterError(f"parameter '{name}': expected {kind.__name__}, got {v!r}")
+    if not values["real_time_factor"] >= 0.0 or values["real_time_factor"] == float("inf"):
+        raise ParameterError(f"parameter 'real_time_factor': expected a finite value >= 0 (0 = as fast as "
+                             f"possible), got {values['real_time_factor']!r}")
+    if not 0.0 < values["state_rate"] <= 10_000.0:
+        raise ParameterError(f"parameter 'state_rate': expected 0 < Hz <= 10000, got {values['state_rate']!r}")
+    if values["seed"] < -1:
+        raise ParameterError(f"parameter 'seed': expected >= 0 (or -1 for the scene's seed), got {values['seed']}")
+    if values["wait_for_subscribers"] < 0:
+        raise ParameterError(f"parameter 'wait_for_subscribers': expected >= 0, got {values['wait_for_subscribers']}")
+    if not values["frame_id"].strip():
+        raise ParameterError("parameter 'frame_id': expected a non-empty frame name")
+    path = resolve_scene_path(values["scene"])
+    try:
+        scene = load_scene(path)
+        if values["seed"] >= 0:
+            scene = apply_overrides(scene, [f"seed={values['seed']}"], str(path))
+    except SceneError as e:
+        raise ParameterError(f"parameter 'scene': {e}") from None
+    return Settings(scene=scene, scene_path=str(path), seed=scene.seed,
+                    real_time_factor=values["real_time_factor"], state_rate=values["state_rate"],
+                    publish_clock=values["publish_clock"], frame_id=values["frame_id"],
+                    collisions=values["collisions"], loop=values["loop"],
+                    wait_for_subscribers=values["wait_for_subscribers"])
+
+
+class EruptionNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("eruption", **kwargs)
+        try:
+            for name, (default, _) in PARAMETERS.items():
+                self.declare_parameter(name, default)
+        except ParameterException as e:  # e.g. `-p seed:=abc`: a typed parameter given another type
+            raise ParameterError(str(e)) from None
+        self.settings = parse_settings({name: self.get_parameter(name).value for name in PARAMETERS})
+        s = self.settings
+        self.pub_clock = self.create_publisher(Clock, "/clock", STREAM_QOS) if s.publish_clock else None
+        self.pub_particles = self.create_publisher(PointCloud2, "/eruption/particles", STREAM_QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, "/eruption/markers", STREAM_QOS)
+        self.pub_bursts = self.create_publisher(Burst, "/eruption/bursts", EVENT_QOS)
+        self.pub_collisions = self.create_publisher(Collision, "/eruption/collisions", EVENT_QOS)
+        self.pub_deposits = self.create_publisher(Deposit, "/eruption/deposits", EVENT_QOS)
+        self.pub_status = self.create_publisher(EruptionStatus, "/eruption/status", STATUS_QOS)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self.finished = False
+        self.paused = False
+        self._start(s.seed)
+        self._timer = self.create_timer(0.005, self._on_timer)
+        self._status_timer = self.create_timer(0.5, self._publish_status)
+        self.get_logger().info(
+            f"scene {s.scene.name} ({s.scene_path}), seed {s.seed}, real_time_factor {s.real_time_factor}, "
+            f"state_rate {s.state_rate} Hz, collisions {'on' if s.collisions else 'off'}")
+
+    # -- eruption lifecycle -----------------------------------------------------------------------------
+    def _start(self, seed: int) -> None:
+        s = self.settings
+        self.seed = seed
+        self.initial = sample(s.scene, seed)
+        self.engine = Engine(self.initial, EngineConfig.from_scene(s.scene, s.collisions))
+        self.timeline = Timeline(self.engine, s.state_rate)
+        self.markers = conv.MarkerBook(self.initial, s.frame_id)
+        self.counts = {"bursts": 0, "collisions": 0, "deposits": 0}
+        self._wall_start = None  # set when the stream starts (after waiting for subscribers)
+        self._sim_start = self.engine.origin
+        self._paused_wall = 0.0
+        self._pause_began = None
+        self.finished = False
+
+    def _subscribers_ready(self) -> bool:
+        need = self.settings.wait_for_subscribers
+        return need == 0 or min(p.get_subscription_count()
+                                for p in (self.pub_bursts, self.pub_collisions, self.pub_deposits)) >= need
+
+    def _sim_target(self, wall_now: float) -> float:
+        rtf = self.settings.real_time_factor
+        if rtf == 0.0:
+            return float("inf")
+        return self._sim_start + rtf * (wall_now - self._wall_start - self._paused_wall)
+
+    def _on_timer(self) -> None:
+        if self.finished or self.paused:
+            return
+        wall_now = time.monotonic()
+        if self._wall_start is None:
+            if not self._subscribers_ready():
+                return
+            self._wall_start = wall_now
+        target = self._sim_target(wall_now)
+        deadline = wall_now + CALLBACK_BUDGET_S
+        while self.timeline.peek_time() <= target and time.monotonic() < deadline:
+            item = self.timeline.next()
+            if item is not None:
+                self._publish(item)
+        if self.timeline.done:
+            self._finish()
+
+    def _publish(self, item) -> None:
+        s = self.settings
+        if self.pub_clock is not None:
+            self.pub_clock.publish(conv.clock(item.t))
+        if isinstance(item, StateTick):
+            self.pub_particles.publish(conv.point_cloud(item, self.initial, self.engine.n_collisions, s.frame_id))
+            self.pub_markers.publish(self.markers.tick(item, self.engine.n_collisions))
+            return
+        self.markers.on_event(item)
+        if isinstance(item, BurstEvent):
+            self.counts["bursts"] += 1
+            self.pub_bursts.publish(conv.burst_msg(item, self.initial, s.frame_id))
+        elif isinstance(item, CollisionEvent):
+            self.counts["collisions"] += 1
+            self.pub_collisions.publish(conv.collision_msg(item, s.frame_id))
+        elif isinstance(item, DepositEvent):
+            self.counts["deposits"] += 1
+            self.pub_deposits.publish(conv.deposit_msg(item, self.initial, int(self.engine.n_collisions[item.id]),
+                                                       s.frame_id))
+
+    def _finish(self) -> None:
+        self.finished = True
+        self._publish_status()
+        self.get_logger().info(
+            f"eruption done: {self.counts['bursts']} bursts, {self.counts['collisions']} collisions, "
+            f"{self.counts['deposits']} deposits, sim time {self.timeline.last_time:.3f} s")
+        if self.settings.loop:
+            self.pub_markers.publish(self.markers.reset(self.timeline.last_time))
+            self._start(self.seed + 1)
+
+    # -- status and services ----------------------------------------------------------------------------
+    def _achieved_rtf(self) -> float:
+        if self._wall_start is None:
+            return 0.0
+        paused = self._paused_wall + (time.monotonic() - self._pause_began if self._pause_began else 0.0)
+        wall = time.monotonic() - self._wall_start - paused
+        return (self.timeline.last_time - self._sim_start) / wall if wall > 0 else 0.0
+
+    def _publish_status(self) -> None:
+        s = self.settings
+        airborne = len(self.engine.airborne_state(self.timeline.last_time)[0])
+        self.pub_status.publish(EruptionStatus(
+            header=conv.header(self.timeline.last_time, s.frame_id), scene=s.scene.name, seed=self.seed,
+            particles_total=len(self.initial), airborne=int(airborne), deposited=self.counts["deposits"],
+            collisions=self.counts["collisions"], bursts_done=self.counts["bursts"],
+            bursts_total=len(self.initial.burst_times), events=self.engine.processed,
+            sim_time=self.timeline.last_time, real_time_factor=self._achieved_rtf(),
+            finished=self.finished, paused=self.paused))
+
+    def _on_reset(self, request, response):
+        self.pub_markers.publish(self.markers.reset(self.timeline.last_time))
+        self._start(self.seed)
+        response.success, response.message = True, f"restarted with seed {self.seed}"
+        return response
+
+    def _on_pause(self, request, response):
+        if request.data and not self.paused:
+            self._pause_began = time.monotonic()
+        elif not request.data and self.paused:
+            self._paused_wall += time.monotonic() - self._pause_began
+            self._pause_began = None
+        self.paused = bool(request.data)
+        self._publish_status()
+        response.success, response.message = True, "paused" if self.paused else "running"
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    if not any(os.environ.get(k) for k in ("ROS_LOG_DIR", "ROS_HOME", "HOME")):
+        os.environ["ROS_LOG_DIR"] = tempfile.gettempdir()  # rcl needs somewhere to log, even with env -i
+    rclpy.init(args=args)
+    try:
+        node = EruptionNode()
+    except ParameterError as e:
+        print(f"eruption: error: {e}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        while rclpy.ok() and not (node.finished and not node.settings.loop):
+            rclpy.spin_once(node, timeout_sec=0.1)
+        # reliable subscribers must have acknowledged the tail before the publishers go away
+        deadline = time.monotonic() + 10.0
+        for pub in node.publishers:
+            while rclpy.ok() and time.monotonic() < deadline and not pub.wait_for_all_acked(Duration(seconds=0.1)):
+                pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

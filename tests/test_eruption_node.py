@@ -1,0 +1,206 @@
+"""The `eruption` node, started as a separate process through the ament index (as `ros2 run` does),
+observed from this test process over DDS and compared with the offline engine."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV = Path(sys.prefix)
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(40 + os.getpid() % 50))  # keep parallel runs apart
+
+rclpy = pytest.importorskip("rclpy")
+msgs = pytest.importorskip("ballistic_sim_msgs.msg")
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
+from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
+
+from ballistic_sim.physics.engine import Engine, EngineConfig  # noqa: E402
+from ballistic_sim.physics.sampling import sample  # noqa: E402
+from ballistic_sim.physics.scene import apply_overrides, default_scene, dump_scene  # noqa: E402
+from ballistic_sim.physics.simulate import simulate  # noqa: E402
+from ballistic_sim.physics.timeline import StateTick, Timeline  # noqa: E402
+from ballistic_sim.ros.conversions import cloud_to_array, to_seconds  # noqa: E402
+
+STATE_RATE = 20.0
+
+
+def eruption_executable() -> Path:
+    """Resolve the executable the way `ros2 run ballistic_sim eruption` does: package prefix from the
+    ament index, then <prefix>/lib/<package>/<executable>."""
+    from ament_index_python.packages import get_package_prefix
+
+    os.environ.setdefault("AMENT_PREFIX_PATH", str(VENV))
+    exe = Path(get_package_prefix("ballistic_sim")) / "lib" / "ballistic_sim" / "eruption"
+    assert exe.is_file() and os.access(exe, os.X_OK), f"{exe} is not an executable"
+    return exe
+
+
+@pytest.fixture(scope="module")
+def scene_file(tmp_path_factory):
+    scene = apply_overrides(default_scene(), ["name=node-test", "bursts.last_burst_time=1.0",
+                                              "vent.offset_sigma=2.0", "seed=7"])
+    path = tmp_path_factory.mktemp("scene") / "scene.yaml"
+    dump_scene(scene, path)
+    return scene, path
+
+
+def run_node(args, timeout=20):
+    return subprocess.run([str(eruption_executable()), "--ros-args", *args], capture_output=True, text=True,
+                          stdin=subprocess.DEVNULL, timeout=timeout)
+
+
+class Observer:
+    def __init__(self, context):
+        self.node = rclpy.create_node("observer", context=context)
+        events = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        stream = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.got = {k: [] for k in ("bursts", "collisions", "deposits", "status", "clock", "particles", "markers")}
+        sub = self.node.create_subscription
+        sub(msgs.Burst, "/eruption/bursts", self.got["bursts"].append, events)
+        sub(msgs.Collision, "/eruption/collisions", self.got["collisions"].append, events)
+        sub(msgs.Deposit, "/eruption/deposits", self.got["deposits"].append, events)
+        sub(msgs.EruptionStatus, "/eruption/status", self.got["status"].append, latched)
+        sub(Clock, "/clock", self.got["clock"].append, stream)
+        sub(PointCloud2, "/eruption/particles", self.got["particles"].append, stream)
+        sub(MarkerArray, "/eruption/markers", self.got["markers"].append, stream)
+
+    @property
+    def finished(self):
+        return any(s.finished for s in self.got["status"])
+
+    @property
+    def complete(self):
+        """The final status arrived and every event it counts has been received."""
+        final = [s for s in self.got["status"] if s.finished]
+        return bool(final) and (len(self.got["bursts"]), len(self.got["collisions"]), len(self.got["deposits"])) == (
+            final[-1].bursts_done, final[-1].collisions, final[-1].deposited)
+
+
+@pytest.fixture(scope="module")
+def streamed(scene_file):
+    scene, path = scene_file
+    context = Context()
+    rclpy.init(context=context)
+    observer = Observer(context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(observer.node)
+    proc = subprocess.Popen(
+        [str(eruption_executable()), "--ros-args", "-p", f"scene:={path}", "-p", "real_time_factor:=0.0",
+         "-p", f"state_rate:={STATE_RATE}", "-p", "wait_for_subscribers:=1"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and not (observer.complete and proc.poll() is not None):
+            executor.spin_once(timeout_sec=0.05)
+        output = proc.communicate(timeout=30)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        observer.node.destroy_node()
+        rclpy.shutdown(context=context)
+    assert observer.finished, f"the node never reported the end of the eruption:\n{output}"
+    assert proc.returncode == 0, output
+    return scene, observer.got, output
+
+
+def test_event_messages_equal_the_offline_engine(streamed):
+    scene, got, _ = streamed
+    offline = simulate(scene)
+    dep = offline.deposits
+    assert len(got["deposits"]) == len(dep["id"])
+    for m in got["deposits"]:
+        i = m.id
+        assert abs(to_seconds(m.header.stamp) - dep["t_land"][i]) <= 1e-9
+        assert (m.position.x, m.position.y, m.position.z) == (dep["x"][i], dep["y"][i], dep["z"][i])
+        assert (m.velocity.x, m.velocity.y, m.velocity.z) == (dep["vx"][i], dep["vy"][i], dep["vz"][i])
+        assert m.n_collisions == dep["n_collisions"][i] and m.burst == dep["burst"][i]
+        assert m.impact_energy == pytest.approx(dep["impact_energy"][i], rel=1e-15)
+        assert m.header.frame_id == "vent"
+    col = offline.collisions
+    assert len(got["collisions"]) == len(col["t"]) > 0
+    for k, m in enumerate(got["collisions"]):
+        assert abs(to_seconds(m.header.stamp) - col["t"][k]) <= 1e-9
+        assert (m.i, m.j) == (col["i"][k], col["j"][k])
+        assert (m.point.x, m.point.y, m.point.z) == (col["x"][k], col["y"][k], col["z"][k])
+        assert m.normal_speed == col["normal_speed"][k] and m.energy_lost == col["energy_lost"][k]
+        assert m.same_burst == col["same_burst"][k]
+    assert [m.burst for m in got["bursts"]] == list(range(offline.summary["bursts"]))
+    assert sum(len(m.ids) for m in got["bursts"]) == offline.summary["particles"]
+
+
+def test_point_clouds_match_the_analytic_trajectories(streamed):
+    scene, got, _ = streamed
+    assert got["particles"], "no PointCloud2 received"
+    timeline = Timeline(Engine(sample(scene), EngineConfig.from_scene(scene)), STATE_RATE)
+    ticks = {}
+    while (item := timeline.next()) is not None:
+        if isinstance(item, StateTick):
+            ticks[round(item.t * 1e9)] = item
+    for msg in got["particles"]:
+        tick = ticks[round(to_seconds(msg.header.stamp) * 1e9)]
+        cloud = cloud_to_array(msg)
+        assert np.array_equal(cloud["id"], tick.ids)
+        xyz = np.stack([cloud["x"], cloud["y"], cloud["z"]], axis=1)
+        np.testing.assert_allclose(xyz, tick.position.astype(np.float32), rtol=0, atol=0)
+        assert {f.name for f in msg.fields} >= {"x", "y", "z", "vx", "vy", "vz", "radius", "mass", "id",
+                                                 "burst", "collisions"}
+
+
+def test_clock_is_monotonic_and_ends_at_the_last_event(streamed):
+    scene, got, _ = streamed
+    times = [to_seconds(c.clock) for c in got["clock"]]
+    assert times and all(b >= a for a, b in zip(times, times[1:]))
+    last_event = simulate(scene).deposits["t_land"].max()
+    assert times[-1] == pytest.approx(last_event, abs=1e-9)
+    final = [s for s in got["status"] if s.finished][-1]
+    assert final.deposited == final.particles_total == len(sample(scene))
+    assert final.airborne == 0 and final.sim_time == pytest.approx(last_event, abs=1e-9)
+
+
+def test_markers_are_well_formed_and_nothing_leaks(streamed):
+    _, got, _ = streamed
+    live_bombs, deposits, flashes = set(), set(), 0
+    for array in got["markers"]:
+        for m in array.markers:
+            assert m.header.frame_id == "vent" or m.action == Marker.DELETEALL
+            if m.ns == "bombs" and m.action == Marker.ADD:
+                assert m.type == Marker.SPHERE and m.scale.x > 0 and m.color.a > 0
+                live_bombs.add(m.id)
+            elif m.ns == "bombs" and m.action == Marker.DELETE:
+                live_bombs.discard(m.id)
+                assert m.id not in deposits
+            elif m.ns == "deposits":
+                deposits.add(m.id)
+            elif m.ns == "collisions":
+                flashes += 1
+                assert m.lifetime.sec > 0 or m.lifetime.nanosec > 0, "collision flashes must expire"
+    # the closing tick deletes the last bombs: no airborne marker is left behind
+    assert not live_bombs
+    assert deposits and flashes > 0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["-p", "real_time_factor:=-1.0"], "real_time_factor"),
+    (["-p", "state_rate:=0.0"], "state_rate"),
+    (["-p", "scene:=/nonexistent/scene.yaml"], "no such file"),
+    (["-p", "seed:=abc"], "seed"),
+])
+def test_bad_parameters_are_refused(args, message):
+    result = run_node(args)
+    assert result.returncode != 0
+    assert message in result.stderr + result.stdout
+    assert "Traceback" not in result.stderr
