@@ -4,7 +4,8 @@ eruption:
     scene: stromboli_table2      # a scene YAML path, or the name of a scene shipped in config/
     seed: -1                     # -1: the scene's own seed
     real_time_factor: 1.0        # 1.0 = real time, 0.0 = as fast as possible
-    state_rate: 50.0             # Hz of sim time for /eruption/particles and /eruption/markers
+    state_rate: 50.0             # Hz of sim time for /eruption/particles
+    marker_rate: 10.0            # Hz of sim time for /eruption/markers (<= state_rate)
     publish_clock: true          # /clock, for nodes running with use_sim_time:=true
     frame_id: vent
     collisions: true

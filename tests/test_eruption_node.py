@@ -172,30 +172,35 @@ def test_clock_is_monotonic_and_ends_at_the_last_event(streamed):
 
 
 def test_markers_are_well_formed_and_nothing_leaks(streamed):
-    _, got, _ = streamed
-    live_bombs, deposits, flashes = set(), set(), 0
+    scene, got, _ = streamed
+    live_bombs, deposit_points, flashes = {}, 0, 0
     for array in got["markers"]:
         for m in array.markers:
-            assert m.header.frame_id == "vent" or m.action == Marker.DELETEALL
+            assert m.header.frame_id == "vent"
             if m.ns == "bombs" and m.action == Marker.ADD:
-                assert m.type == Marker.SPHERE and m.scale.x > 0 and m.color.a > 0
-                live_bombs.add(m.id)
-            elif m.ns == "bombs" and m.action == Marker.DELETE:
-                live_bombs.discard(m.id)
-                assert m.id not in deposits
+                assert m.type == Marker.SPHERE_LIST and m.scale.x > 0
+                assert len(m.points) == len(m.colors) > 0 and all(c.a > 0 for c in m.colors)
+                live_bombs[m.id] = len(m.points)
+            elif m.ns == "bombs":
+                assert m.action == Marker.DELETE and m.id in live_bombs, "DELETE of a marker never added"
+                del live_bombs[m.id]
             elif m.ns == "deposits":
-                deposits.add(m.id)
-            elif m.ns == "collisions":
-                flashes += 1
+                assert m.id == 0 and len(m.points) >= deposit_points, "deposits are kept"
+                deposit_points = len(m.points)
+            else:
+                assert m.ns == "collisions" and m.type == Marker.SPHERE
                 assert m.lifetime.sec > 0 or m.lifetime.nanosec > 0, "collision flashes must expire"
+                flashes += 1
     # the closing tick deletes the last bombs: no airborne marker is left behind
     assert not live_bombs
-    assert deposits and flashes > 0
+    assert deposit_points == len(sample(scene))
+    assert flashes == len(got["collisions"]) > 0
 
 
 @pytest.mark.parametrize("args, message", [
     (["-p", "real_time_factor:=-1.0"], "real_time_factor"),
     (["-p", "state_rate:=0.0"], "state_rate"),
+    (["-p", "marker_rate:=100.0"], "marker_rate"),
     (["-p", "scene:=/nonexistent/scene.yaml"], "no such file"),
     (["-p", "seed:=abc"], "seed"),
 ])

@@ -23,6 +23,7 @@ class StateTick:
     ids: np.ndarray
     position: np.ndarray
     velocity: np.ndarray
+    final: bool = False  # the closing tick
 
 
 Item = Union[Event, StateTick]
@@ -68,7 +69,7 @@ class Timeline:
             elif t == self.engine.now and self.engine.next_event_time() == np.inf:
                 self._closed = True  # the grid tick falls on the final event itself
             ids, p, v = self.engine.airborne_state(t)
-            tick = StateTick(t=t, index=self._k, ids=ids, position=p, velocity=v)
+            tick = StateTick(t=t, index=self._k, ids=ids, position=p, velocity=v, final=self._closed)
             self._k += 1
             self.last_time = t
             return tick

@@ -128,18 +128,36 @@ def collision_colour(n: int) -> ColorRGBA:
     return ColorRGBA(r=1.0, g=0.55 * (1.0 - k), b=0.8 * k, a=1.0)
 
 
+COLOURS = [collision_colour(n) for n in range(5)]  # shared, immutable in practice
+FLASH = ColorRGBA(r=1.0, g=1.0, b=0.6, a=0.8)
+
+
 class MarkerBook:
-    """Builds MarkerArrays: one sphere per airborne bomb (ns 'bombs', id = bomb id), a short flash per
-    collision (ns 'collisions', with a lifetime), and deposits kept on the ground (ns 'deposits').
-    Bombs that land are DELETEd, so no marker outlives its bomb; `reset()` clears everything."""
+    """Builds MarkerArrays for RViz/Foxglove.
+
+    - ns 'bombs': airborne bombs as SPHERE_LISTs, one per diameter class (id = class; the class's
+      geometric-mean diameter is the sphere size, within a factor 2**(1/4) of every member's), points
+      coloured by collision count. A class that empties is DELETEd, so nothing outlives its bombs.
+    - ns 'collisions': one short-lived sphere per collision (id = collision number, with a lifetime).
+    - ns 'deposits': one SPHERE_LIST (id 0) of every landed bomb, resent only when it grows.
+    One sphere message per bomb would cost ~20 us each in rclpy, far too slow at 50 Hz for 2000 bombs.
+    A new eruption starts with `delete_all()` and a new book.
+    """
 
     FLASH_LIFETIME_S = 0.3
+    CLASSES_PER_OCTAVE = 4
 
     def __init__(self, initial: InitialState, frame_id: str):
         self.initial = initial
         self.frame_id = frame_id
+        step = 1.0 / self.CLASSES_PER_OCTAVE
+        self._class = np.floor(np.log2(initial.diameter) / step).astype(np.int64)
+        self._class_diameter = {int(c): float(2.0 ** ((c + 0.5) * step)) for c in np.unique(self._class)}
+        self._shown: set[int] = set()
         self._landed: list[DepositEvent] = []
         self._flashes: list[CollisionEvent] = []
+        self._deposit_points: list[Point] = []
+        self._deposit_colours: list[ColorRGBA] = []
         self._collision_count = 0
 
     def on_event(self, event) -> None:
@@ -148,38 +166,50 @@ class MarkerBook:
         elif isinstance(event, CollisionEvent):
             self._flashes.append(event)
 
-    def _marker(self, t, ns, ident, kind, action, position, diameter, colour, lifetime=0.0) -> Marker:
-        m = Marker(header=header(t, self.frame_id), ns=ns, id=int(ident), type=kind, action=action)
+    def _marker(self, t, ns, ident, kind, diameter=1.0, position=(0.0, 0.0, 0.0), colour=None) -> Marker:
+        m = Marker(header=header(t, self.frame_id), ns=ns, id=int(ident), type=kind, action=Marker.ADD)
         m.pose.position = _point(position)
         m.pose.orientation.w = 1.0
         m.scale = Vector3(x=float(diameter), y=float(diameter), z=float(diameter))
-        m.color = colour
-        if lifetime:
-            sec = int(lifetime)
-            m.lifetime.sec, m.lifetime.nanosec = sec, int(round((lifetime - sec) * 1e9))
+        m.color = colour or COLOURS[0]
         return m
 
     def tick(self, tick: StateTick, n_collisions: np.ndarray) -> MarkerArray:
-        t, d = tick.t, self.initial.diameter
-        markers = [self._marker(t, "bombs", i, Marker.SPHERE, Marker.ADD, p, d[i], collision_colour(n_collisions[i]))
-                   for i, p in zip(tick.ids.tolist(), tick.position)]
-        for e in self._landed:
-            gone = Marker(header=header(t, self.frame_id), ns="bombs", id=e.id, action=Marker.DELETE)
+        t = tick.t
+        markers = []
+        classes = self._class[tick.ids]
+        shade = np.minimum(n_collisions[tick.ids], 4).tolist()
+        present = set()
+        for c in np.unique(classes).tolist():
+            rows = np.flatnonzero(classes == c)
+            m = self._marker(t, "bombs", c, Marker.SPHERE_LIST, self._class_diameter[c])
+            m.points = [Point(x=x, y=y, z=z) for x, y, z in tick.position[rows].tolist()]
+            m.colors = [COLOURS[shade[r]] for r in rows.tolist()]
+            markers.append(m)
+            present.add(c)
+        for c in sorted(self._shown - present):
+            gone = Marker(header=header(t, self.frame_id), ns="bombs", id=c, action=Marker.DELETE)
             markers.append(gone)
-            markers.append(self._marker(t, "deposits", e.id, Marker.CYLINDER, Marker.ADD, e.position,
-                                        d[e.id], collision_colour(n_collisions[e.id])))
-            markers[-1].scale.z = 0.05
+        self._shown = present
+        if self._landed:
+            for e in self._landed:
+                self._deposit_points.append(_point(e.position))
+                self._deposit_colours.append(COLOURS[min(int(n_collisions[e.id]), 4)])
+            m = self._marker(t, "deposits", 0, Marker.SPHERE_LIST, 0.5)
+            m.points, m.colors = list(self._deposit_points), list(self._deposit_colours)
+            markers.append(m)
         for e in self._flashes:
-            markers.append(self._marker(t, "collisions", self._collision_count, Marker.SPHERE, Marker.ADD, e.point,
-                                        2.0 * (d[e.i] + d[e.j]), ColorRGBA(r=1.0, g=1.0, b=0.6, a=0.8),
-                                        self.FLASH_LIFETIME_S))
+            d = self.initial.diameter
+            m = self._marker(t, "collisions", self._collision_count, Marker.SPHERE, 2.0 * (d[e.i] + d[e.j]),
+                             e.point, FLASH)
+            sec = int(self.FLASH_LIFETIME_S)
+            m.lifetime.sec, m.lifetime.nanosec = sec, int(round((self.FLASH_LIFETIME_S - sec) * 1e9))
+            markers.append(m)
             self._collision_count += 1
         self._landed.clear()
         self._flashes.clear()
         return MarkerArray(markers=markers)
 
-    def reset(self, t: float) -> MarkerArray:
-        self._landed.clear()
-        self._flashes.clear()
-        self._collision_count = 0
-        return MarkerArray(markers=[Marker(header=header(t, self.frame_id), action=Marker.DELETEALL)])
+
+def delete_all(t: float, frame_id: str) -> MarkerArray:
+    return MarkerArray(markers=[Marker(header=header(t, frame_id), action=Marker.DELETEALL)])

@@ -48,6 +48,7 @@ class Settings:
     seed: int
     real_time_factor: float
     state_rate: float
+    marker_rate: float
     publish_clock: bool
     frame_id: str
     collisions: bool
@@ -60,6 +61,7 @@ PARAMETERS = {  # name: (default, type)
     "seed": (-1, int),  # -1: the scene's own seed
     "real_time_factor": (1.0, float),
     "state_rate": (50.0, float),
+    "marker_rate": (10.0, float),  # Hz of sim time for markers (a subset of the state ticks)
     "publish_clock": (True, bool),
     "frame_id": ("vent", str),
     "collisions": (True, bool),
@@ -83,6 +85,9 @@ def parse_settings(values: dict) -> Settings:
                              f"possible), got {values['real_time_factor']!r}")
     if not 0.0 < values["state_rate"] <= 10_000.0:
         raise ParameterError(f"parameter 'state_rate': expected 0 < Hz <= 10000, got {values['state_rate']!r}")
+    if not 0.0 < values["marker_rate"] <= values["state_rate"]:
+        raise ParameterError(f"parameter 'marker_rate': expected 0 < Hz <= state_rate ({values['state_rate']}), "
+                             f"got {values['marker_rate']!r}")
     if values["seed"] < -1:
         raise ParameterError(f"parameter 'seed': expected >= 0 (or -1 for the scene's seed), got {values['seed']}")
     if values["wait_for_subscribers"] < 0:
@@ -98,6 +103,7 @@ def parse_settings(values: dict) -> Settings:
         raise ParameterError(f"parameter 'scene': {e}") from None
     return Settings(scene=scene, scene_path=str(path), seed=scene.seed,
                     real_time_factor=values["real_time_factor"], state_rate=values["state_rate"],
+                    marker_rate=values["marker_rate"],
                     publish_clock=values["publish_clock"], frame_id=values["frame_id"],
                     collisions=values["collisions"], loop=values["loop"],
                     wait_for_subscribers=values["wait_for_subscribers"])
@@ -139,6 +145,7 @@ class EruptionNode(Node):
         self.engine = Engine(self.initial, EngineConfig.from_scene(s.scene, s.collisions))
         self.timeline = Timeline(self.engine, s.state_rate)
         self.markers = conv.MarkerBook(self.initial, s.frame_id)
+        self._marker_every = max(1, round(s.state_rate / s.marker_rate))
         self.counts = {"bursts": 0, "collisions": 0, "deposits": 0}
         self._wall_start = None  # set when the stream starts (after waiting for subscribers)
         self._sim_start = self.engine.origin
@@ -180,7 +187,8 @@ class EruptionNode(Node):
             self.pub_clock.publish(conv.clock(item.t))
         if isinstance(item, StateTick):
             self.pub_particles.publish(conv.point_cloud(item, self.initial, self.engine.n_collisions, s.frame_id))
-            self.pub_markers.publish(self.markers.tick(item, self.engine.n_collisions))
+            if item.final or item.index % self._marker_every == 0:
+                self.pub_markers.publish(self.markers.tick(item, self.engine.n_collisions))
             return
         self.markers.on_event(item)
         if isinstance(item, BurstEvent):
@@ -201,7 +209,7 @@ class EruptionNode(Node):
             f"eruption done: {self.counts['bursts']} bursts, {self.counts['collisions']} collisions, "
             f"{self.counts['deposits']} deposits, sim time {self.timeline.last_time:.3f} s")
         if self.settings.loop:
-            self.pub_markers.publish(self.markers.reset(self.timeline.last_time))
+            self.pub_markers.publish(conv.delete_all(self.timeline.last_time, self.settings.frame_id))
             self._start(self.seed + 1)
 
     # -- status and services ----------------------------------------------------------------------------
@@ -224,7 +232,7 @@ class EruptionNode(Node):
             finished=self.finished, paused=self.paused))
 
     def _on_reset(self, request, response):
-        self.pub_markers.publish(self.markers.reset(self.timeline.last_time))
+        self.pub_markers.publish(conv.delete_all(self.timeline.last_time, self.settings.frame_id))
         self._start(self.seed)
         response.success, response.message = True, f"restarted with seed {self.seed}"
         return response
