@@ -57,6 +57,11 @@ def run_once(scene: str, subscribe_all: bool) -> dict:
     deadline = time.monotonic() + 600
     while not final and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
+    # topics are independent streams: the final status can overtake the last events, so keep reading
+    # until every event it counts has arrived (the node waits for acknowledgements before exiting)
+    wanted = lambda: final[-1].deposited <= counts.get("/eruption/deposits", 0)  # noqa: E731
+    while subscribe_all and not wanted() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
     proc.wait(timeout=60)
     node.destroy_node()
     rclpy.shutdown(context=context)
