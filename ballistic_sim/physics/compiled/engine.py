@@ -1,0 +1,185 @@
+"""CompiledEngine: the reference engine's eruption, run by one compiled call.
+
+``CompiledEngine(initial, config, broadphase)`` gives the events and records of
+``physics.engine.Engine`` bit for bit (same collisions, same deposits, same counters ``processed`` and
+``guarded``; ``stale`` too with ``broadphase="none"``), but ``run()`` processes the whole eruption
+inside numba and returns flat arrays; ``events()`` replays them afterwards as the typed events of the
+reference engine (for the Audit, recorders, or any consumer of ``Engine.events()``).
+
+Broad phases:
+- ``"none"``: the paper's all-pairs update, each changed particle against every airborne one;
+- ``"cells"``: event-driven cell lists in the free-fall frame (cells.py); O(log N) + O(neighbours)
+  per event, plus the crossing events (about ``|v| / cell_size`` per bomb and second).
+
+Cell size (cells): ``CELL_FACTOR`` times the scene's largest diameter, never below the largest
+diameter times ``1 + CELL_MARGIN`` (the margin keeps contacts clear of rounding in crossing times).
+Frame reference time: rebuilt every ``reframe_interval`` s (default ``sqrt(3 cell_z / g)``, which
+balances the rebuild cost against the extra crossings of an aging frame, see loop.py).
+
+Memory, per particle (about 0.6 kB; N = 2e6 needs ~1.3 GB plus the collision rows): state F 80 B and
+I 104 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
+bucket heads 16-32 B (int64, load 1/4 to 1/2), the event heap 64 B a row with about 4 rows per
+airborne bomb (deposit, crossing, pending contacts, outdated rows not yet popped: 256 B), the event log
+9 B an event (~3 an bomb). Each collision adds a 248-byte row (29 floats, 2 ids).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+
+from ..engine import (BurstEvent, CollisionEvent, DepositEvent, EngineConfig, Event, EventStormError)
+from ..sampling import InitialState
+from . import layout as L
+from . import loop
+from .cells import table_size
+from .queue import new_heap
+
+BROADPHASES = ("cells", "none")
+CELL_FACTOR = 2.0
+CELL_MARGIN = 1e-3
+
+
+@dataclass(frozen=True)
+class CompiledRun:
+    """Flat outputs of one run (rows in processing order; times are absolute unless ``_local``)."""
+
+    landing: np.ndarray  # (N, 8): t_local, t, x, y, z, vx, vy, vz at deposition
+    collision_rows: np.ndarray  # (M, 29): loop.ROW_COLUMNS
+    collision_pairs: np.ndarray  # (M, 2): i < j
+    n_collisions: np.ndarray  # (N,) int64
+    log_kind: np.ndarray  # (E,) kind of each processed event, in order
+    log_ref: np.ndarray  # (E,) burst index, particle id or collision row
+    counters: dict
+
+
+class CompiledEngine:
+    """One eruption. Call ``run()`` once (``events()`` runs it if needed and replays the events)."""
+
+    def __init__(self, initial: InitialState, config: EngineConfig, broadphase: str = "cells",
+                 cell_size: float | None = None, reframe_interval: float | None = None):
+        if broadphase not in BROADPHASES:
+            raise ValueError(f"broadphase must be one of {BROADPHASES}, got {broadphase!r}")
+        n = len(initial)
+        self.initial = initial
+        self.config = config
+        self.broadphase = broadphase
+        self.origin = float(initial.burst_times[0]) if n else 0.0
+        self.max_events = config.max_events or 1000 * n + 100_000
+        d_max = float(initial.diameter.max()) if n else 1.0
+        floor = d_max * (1.0 + CELL_MARGIN)
+        if cell_size is None:
+            cell_size = CELL_FACTOR * d_max
+        if not cell_size >= floor:
+            raise ValueError(f"cell_size must be >= the largest diameter times {1 + CELL_MARGIN} "
+                             f"({floor!r} m), got {cell_size!r}")
+        self.cell_size = float(cell_size)
+        g = config.gravity
+        if reframe_interval is None:
+            reframe_interval = math.sqrt(3.0 * self.cell_size / g) if g > 0 else math.inf
+        self.reframe_interval = float(reframe_interval)
+        self.now = self.origin
+        self.now_local = 0.0
+        self.processed = self.stale = self.guarded = 0
+        self.n_collisions = np.zeros(n, dtype=np.int64)
+        self.result: CompiledRun | None = None
+        order = np.argsort(initial.burst, kind="stable")
+        self._members = order
+        self._mstart = np.concatenate(
+            [[0], np.cumsum(np.bincount(initial.burst, minlength=len(initial.burst_times)))]).astype(np.int64)
+
+    # -- running ---------------------------------------------------------------------------------------
+    def run(self) -> CompiledRun:
+        if self.result is not None:
+            return self.result
+        init, cfg = self.initial, self.config
+        n, n_bursts = len(init), len(init.burst_times)
+        cells = self.broadphase == "cells" and cfg.collisions
+        F = np.empty((n, L.F_COLUMNS))
+        F[:, L.T0] = 0.0
+        F[:, L.PX:L.PZ + 1] = init.position
+        F[:, L.VX:L.VZ + 1] = init.velocity
+        F[:, L.RAD] = 0.5 * init.diameter
+        F[:, L.MASS] = init.mass
+        F[:, L.TLAND] = np.inf
+        I = np.zeros((n, L.I_COLUMNS), dtype=np.int64)
+        I[:, [L.PARTNER, L.NXT, L.PRV, L.SLOT]] = L.EMPTY
+        buckets = table_size(n) if cells else 1
+        h, qsize = new_heap(4 * n + n_bursts + 16)
+        h[:n_bursts] = 0.0  # rows (t, BURST, b, -1, 0, 0, 0, 0), as the reference engine's tuples
+        h[:n_bursts, 0] = [float(t) - self.origin for t in init.burst_times]  # increasing: already a heap
+        h[:n_bursts, 1] = L.BURST
+        h[:n_bursts, 2] = np.arange(n_bursts)
+        h[:n_bursts, 3] = -1
+        qsize[0] = n_bursts
+        cnt = np.zeros(L.N_COUNTERS, dtype=np.int64)
+        pf = np.zeros(L.PF_SIZE)
+        pf[[L.G_, L.GROUND, L.RESTITUTION, L.ELASTIC_BELOW, L.ORIGIN, L.THETA]] = (
+            cfg.gravity, cfg.ground_z, cfg.restitution, cfg.elastic_below, self.origin, self.reframe_interval)
+        pf[L.CELL_X:L.CELL_Z + 1] = self.cell_size
+        pi = np.zeros(L.PI_SIZE, dtype=np.int64)
+        pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK]] = (int(cfg.collisions), int(cells), self.max_events,
+                                                                buckets - 1)
+        land = np.full((n, 8), np.nan)
+        n_rows0, n_log0 = max(16, n // 4), 3 * n + n_bursts + 16
+        out = loop.run(F, I, np.full(buckets, L.EMPTY, dtype=np.int64), np.zeros(n, dtype=np.int64),
+                       np.zeros(n, dtype=np.int64), h, qsize, cnt, self._members, self._mstart, land,
+                       np.empty((n_rows0, loop.ROW_COLUMNS)), np.empty((n_rows0, 2), dtype=np.int64),
+                       np.empty(n_log0, dtype=np.int8), np.empty(n_log0, dtype=np.int64), pf, pi)
+        status, t_storm, _, rows, pairs, n_rows, log_kind, log_ref, n_log = out
+        self.processed, self.stale, self.guarded = int(cnt[L.PROCESSED]), int(cnt[L.STALE]), int(cnt[L.GUARDED])
+        if status == loop.STORM:
+            raise EventStormError(
+                f"more than {self.max_events} events at t = {t_storm + self.origin:.9g} s: raise limits.max_events "
+                "if this scene really needs them"
+            )
+        self.n_collisions = I[:, L.NCOLL].copy()
+        self.counters = {
+            "processed": self.processed, "stale": self.stale, "guarded": self.guarded,
+            "crossings": int(cnt[L.CROSSINGS]), "stale_crossings": int(cnt[L.STALE_CROSSINGS]),
+            "rebuilds": int(cnt[L.REBUILDS]), "pair_tests": int(cnt[L.PAIR_TESTS]),
+            "duplicates": int(cnt[L.DUPLICATES]),
+        }
+        self.result = CompiledRun(landing=land, collision_rows=rows[:n_rows], collision_pairs=pairs[:n_rows],
+                                  n_collisions=self.n_collisions, log_kind=log_kind[:n_log],
+                                  log_ref=log_ref[:n_log], counters=self.counters)
+        if n_log:  # the clock after the last event, as the reference engine leaves it
+            self.now_local, self.now = self._times(int(log_kind[n_log - 1]), int(log_ref[n_log - 1]))
+        return self.result
+
+    # -- replay ------------------------------------------------------------------------------------------
+    def _times(self, kind: int, ref: int) -> tuple[float, float]:
+        """(engine clock, absolute time) of a logged event."""
+        r = self.result
+        if kind == L.BURST:
+            local = float(self.initial.burst_times[ref]) - self.origin
+            return local, local + self.origin
+        row = r.landing[ref] if kind == L.DEPOSIT else r.collision_rows[ref]
+        return float(row[0]), float(row[1])
+
+    def events(self) -> Iterator[Event]:
+        """Every processed event in order, as the reference engine yields them; ``now_local`` and
+        ``now`` follow the replay (the Audit reads them)."""
+        r = self.run()
+        burst = self.initial.burst
+        for kind, ref in zip(r.log_kind.tolist(), r.log_ref.tolist()):
+            self.now_local, self.now = self._times(kind, ref)
+            if kind == L.BURST:
+                yield BurstEvent(t=self.now, burst=ref, ids=self._members[self._mstart[ref]:self._mstart[ref + 1]])
+            elif kind == L.DEPOSIT:
+                row = r.landing[ref]
+                yield DepositEvent(t=self.now, id=ref, position=row[2:5].copy(), velocity=row[5:8].copy())
+            else:
+                yield collision_event(r.collision_rows[ref], *r.collision_pairs[ref].tolist(), burst)
+
+
+def collision_event(row: np.ndarray, i: int, j: int, burst: np.ndarray) -> CollisionEvent:
+    v = row.copy()
+    return CollisionEvent(
+        t=float(v[1]), i=i, j=j, point=v[2:5], normal=v[5:8], normal_speed=float(v[8]),
+        energy_lost=float(v[9]), restitution=float(v[10]), same_burst=bool(burst[i] == burst[j]),
+        position_i=v[11:14], position_j=v[14:17], velocity_before_i=v[17:20], velocity_before_j=v[20:23],
+        velocity_i=v[23:26], velocity_j=v[26:29],
+    )

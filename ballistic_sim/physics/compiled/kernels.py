@@ -1,0 +1,112 @@
+"""Scalar physics kernels, compiled, in the exact floating-point operation order of the numpy engine.
+
+The reference engine (``physics/engine.py``) computes with numpy, and the compiled engine must give
+the same numbers bit for bit. So every formula here repeats numpy's rounding sequence:
+
+- ``np.einsum("ij,ij->i")`` over 3 components sums as ``(x0*y0 + x2*y2) + x1*y1`` (its 2-lane SIMD
+  loop adds the third product into lane 0): ``dot_einsum``;
+- ``a @ b`` and ``np.dot`` of two 3-vectors go to OpenBLAS ``ddot``, whose tail loop is compiled with
+  fused multiply-adds: ``fma(x2, y2, fma(x1, y1, x0*y0))``: ``dot_blas``;
+- ``advance`` adds ``v0*dt`` first and then subtracts ``((0.5*g)*dt)*dt`` from z;
+- ``np.cross`` is ``(a1*b2 - a2*b1, a2*b0 - a0*b2, a0*b1 - a1*b0)``.
+
+These orders were measured on this numpy build (tests/test_compiled_engine.py checks them against
+numpy on random vectors, so a numpy with another SIMD or BLAS kernel shows up as a failed test rather
+than as silently different runs). Functions use ``error_model="numpy"``: IEEE results (inf, NaN) for
+divisions by zero, as numpy gives, instead of Python exceptions.
+"""
+from __future__ import annotations
+
+import math
+
+from llvmlite import ir
+from numba import njit
+from numba.core import types
+from numba.extending import intrinsic
+
+from ..collide import CONTACT_TOLERANCE
+
+JIT = dict(cache=True, error_model="numpy")
+INLINE = dict(JIT, inline="always")  # small hot helpers: no call overhead, no refcounting of arguments
+NEG_TOL2 = -2.0 * CONTACT_TOLERANCE  # as numpy evaluates `-2.0 * CONTACT_TOLERANCE * s2`, left first
+
+
+@intrinsic
+def fma(typingctx, x, y, z):
+    """``x*y + z`` rounded once (llvm.fma), the operation OpenBLAS's ddot uses."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        f64 = ir.DoubleType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [f64, f64, f64])
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@njit(**INLINE)
+def maximum0(x):
+    """``np.maximum(x, 0.0)``: keeps x (and NaN, and -0.0) unless x < 0."""
+    return x if (x >= 0.0 or x != x) else 0.0
+
+
+@njit(**INLINE)
+def dot_einsum(ax, ay, az, bx, by, bz):
+    return (ax * bx + az * bz) + ay * by
+
+
+@njit(**INLINE)
+def dot_blas(ax, ay, az, bx, by, bz):
+    return fma(az, bz, fma(ay, by, ax * bx))
+
+
+@njit(**INLINE)
+def advance(px, py, pz, vx, vy, vz, dt, g):
+    """``ballistics.advance`` for one particle: position and the new vz after ``dt``."""
+    return px + vx * dt, py + vy * dt, (pz + vz * dt) - 0.5 * g * dt * dt, vz - g * dt
+
+
+@njit(**INLINE)
+def time_to_ground(z, vz, ground_z, g):
+    """``ballistics.time_to_ground`` for one particle (same branches, same rounding)."""
+    h = maximum0(z - ground_z)
+    s = math.sqrt(vz * vz + 2.0 * g * h)
+    if vz > 0.0:
+        return (vz + s) / g
+    return 2.0 * h / (s - vz) if s - vz > 0.0 else 0.0
+
+
+@njit(**INLINE)
+def contact_time(drx, dry, drz, dvx, dvy, dvz, sigma):
+    """``collide.contact_times`` for one pair: inf if the pair never starts a contact."""
+    b = dot_einsum(drx, dry, drz, dvx, dvy, dvz)
+    if not b < 0.0:
+        return math.inf
+    s2 = sigma * sigma
+    c = dot_einsum(drx, dry, drz, drx, dry, drz) - s2
+    cx = dry * dvz - drz * dvy
+    cy = drz * dvx - drx * dvz
+    cz = drx * dvy - dry * dvx
+    disc = dot_einsum(dvx, dvy, dvz, dvx, dvy, dvz) * s2 - dot_einsum(cx, cy, cz, cx, cy, cz)
+    if disc >= 0.0 and c >= NEG_TOL2 * s2:
+        return maximum0(c / (-b + math.sqrt(disc)))
+    return math.inf
+
+
+@njit(**INLINE)
+def respond(wx, wy, wz, m1, m2, nx, ny, nz, restitution, elastic_below):
+    """``collide.respond`` given ``w = v1 - v2`` and the unit normal (1 -> 2).
+
+    Returns ``(u, C_R applied, energy lost, k1, k2)`` with the new velocities ``v1 - k1*n`` and
+    ``v2 + k2*n``; ``u <= 0`` (or NaN) means a no-op contact and the rest is meaningless.
+    """
+    u = dot_blas(wx, wy, wz, nx, ny, nz)
+    if not u > 0.0:
+        return u, 0.0, 0.0, 0.0, 0.0
+    cr = restitution if u >= elastic_below else 1.0
+    total = m1 + m2
+    f1, f2 = m2 / total, m1 / total
+    j = (1.0 + cr) * u
+    reduced_mass = m1 * f1
+    energy = 0.5 * reduced_mass * (1.0 - cr * cr) * u * u
+    return u, cr, energy, j * f1, j * f2

@@ -1,0 +1,27 @@
+"""Column layout of the compiled engine's state arrays (one module, so the others agree on it).
+
+Particle state is two 2-D arrays, one row per particle: ``F`` (float64) and ``I`` (int64). Few arrays
+rather than one per field because every numba call that takes an array argument pays reference
+counting: passing ~10 arrays per event instead of ~25 keeps that overhead below the physics.
+"""
+# F columns: anchor (time on the engine clock, position, velocity), radius, mass, landing time
+T0, PX, PY, PZ, VX, VY, VZ, RAD, MASS, TLAND = range(10)
+F_COLUMNS = 10
+# I columns: version (validates deposits and contacts), status, partner of the last collision (-1 if the
+# anchor is not a collision), crossing version, booked cell, bucket list links and slot, place in the
+# airborne list, a scratch mark, collisions so far
+VER, STATUS, PARTNER, CVER, CX, CY, CZ, NXT, PRV, SLOT, AIRPOS, DONE, NCOLL = range(13)
+I_COLUMNS = 13
+# float parameters (pf): physics, clock origin, frame rebuild interval, frame reference time, cell sizes
+G_, GROUND, RESTITUTION, ELASTIC_BELOW, ORIGIN, THETA, FRAME_T, CELL_X, CELL_Y, CELL_Z = range(10)
+PF_SIZE = 10
+# integer parameters (pi)
+COLLISIONS_ON, CELLS, MAX_EVENTS, MASK = range(4)
+PI_SIZE = 4
+# counters (cnt)
+PROCESSED, STALE, GUARDED, CROSSINGS, STALE_CROSSINGS, REBUILDS, N_AIR, PAIR_TESTS, DUPLICATES = range(9)
+N_COUNTERS = 9
+# event kinds (crossings sort first at an instant, see loop.py) and particle status
+BURST, DEPOSIT, COLLISION, CROSSING = 0, 1, 2, -1
+PENDING, AIRBORNE, DEPOSITED = 0, 1, 2
+EMPTY = -1

@@ -1,0 +1,258 @@
+"""The compiled event loop: pop, validate, dispatch to the handlers, until the queue is empty.
+
+Semantics are the reference engine's (engine.py), line by line: versions invalidate outdated events,
+ties go bursts < deposits < collisions < ids, a grazing contact that rounding put on the separating
+side is a no-op (not counted), the collapse guard, the watchdog. Only the cell broad phase adds
+anything, and nothing it adds can reach the outputs:
+
+- crossing events (kind -1, so at one instant they come before every physical event: a contact found
+  at a crossing at time t is never behind an event already processed), validated by CVER;
+- a rebuild of the grid with a new free-fall reference time T when the popped event is more than
+  THETA after T (the frame velocity of a bomb anchored at t0 is its velocity plus g (t0 - T), so an
+  old frame makes ever faster lines and ever more crossings); the popped event is pushed back so
+  that the contacts found by the rebuild enter the queue before it;
+- a pair may be found twice with unchanged anchors (cells can become adjacent again): both finds
+  give the identical row; after a real contact the copy is outdated by the versions, and after a
+  no-op the identical copy (popped right after it) is dropped (DUPLICATES).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .cells import link, place, unlink
+from .kernels import JIT, advance, dot_blas, respond
+from .layout import (AIRBORNE, AIRPOS, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, CX,
+                     DEPOSIT, DEPOSITED, DONE, DUPLICATES, ELASTIC_BELOW, EMPTY, FRAME_T, G_, GROUND,
+                     GUARDED, MASK, MASS, MAX_EVENTS, N_AIR, NCOLL, ORIGIN, PARTNER, PROCESSED, PX, PY, PZ,
+                     RAD, REBUILDS, RESTITUTION, SLOT, STALE, STALE_CROSSINGS, STATUS, T0, THETA, VER, VX,
+                     VY, VZ)
+from .queue import pop, push
+from .schedule import schedule_crossing, schedule_deposit, test_changed, test_new_layer
+
+OK, STORM = 0, 1
+ROW_COLUMNS = 29  # t_local, t, point(3), normal(3), u, energy, C_R, p_i, p_j, vb_i, vb_j, v_i, v_j (3 each)
+
+
+# -- airborne list and grid membership ------------------------------------------------------------
+@njit(**JIT)
+def air_add(i, I, air, cnt):
+    air[cnt[N_AIR]] = i
+    I[i, AIRPOS] = cnt[N_AIR]
+    cnt[N_AIR] += 1
+
+
+@njit(**JIT)
+def air_remove(i, I, air, cnt):
+    last = air[cnt[N_AIR] - 1]
+    air[I[i, AIRPOS]] = last
+    I[last, AIRPOS] = I[i, AIRPOS]
+    cnt[N_AIR] -= 1
+
+
+@njit(**JIT)
+def grid_enter(i, now, F, I, head, h, qsize, pf, pi):
+    """Book i (just anchored at ``now``) in its cell and schedule its first crossing."""
+    place(i, now, F, I, pf)
+    link(i, I, head, pi[MASK])
+    return schedule_crossing(i, now, F, I, h, qsize, pf)
+
+
+@njit(**JIT)
+def grid_leave(i, I, head):
+    unlink(i, I, head)
+    I[i, CVER] += 1  # outdates i's pending crossing
+
+
+# -- handlers ---------------------------------------------------------------------------------------
+@njit(**JIT)
+def on_burst(b, t, members, mstart, F, I, head, air, cand, h, qsize, cnt, pf, pi):
+    lo, hi = mstart[b], mstart[b + 1]
+    for k in range(lo, hi):
+        i = members[k]
+        F[i, T0] = t
+        I[i, STATUS] = AIRBORNE
+        air_add(i, I, air, cnt)
+    for k in range(lo, hi):
+        h = schedule_deposit(members[k], F, I, h, qsize, pf)
+    if pi[COLLISIONS_ON]:
+        if pi[CELLS]:
+            for k in range(lo, hi):
+                h = grid_enter(members[k], t, F, I, head, h, qsize, pf, pi)
+        for k in range(lo, hi):  # pairs within the burst once: mark as we go
+            I[members[k], DONE] = 1
+            h = test_changed(members[k], t, False, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+        for k in range(lo, hi):
+            I[members[k], DONE] = 0
+    return h
+
+
+@njit(**JIT)
+def on_deposit(i, t_ref, tau, F, I, head, air, cnt, land, pf, pi):
+    x, y, _, vz = advance(F[i, PX], F[i, PY], F[i, PZ], F[i, VX], F[i, VY], F[i, VZ], tau, pf[G_])
+    land[i, 0] = t_ref + tau  # engine clock
+    land[i, 1] = (t_ref + tau) + pf[ORIGIN]
+    land[i, 2], land[i, 3], land[i, 4] = x, y, pf[GROUND]  # the analytic root lands on the plane
+    land[i, 5], land[i, 6], land[i, 7] = F[i, VX], F[i, VY], vz
+    I[i, STATUS] = DEPOSITED
+    I[i, VER] += 1
+    air_remove(i, I, air, cnt)
+    if pi[COLLISIONS_ON] and pi[CELLS]:
+        grid_leave(i, I, head)
+
+
+@njit(**JIT)
+def resolve(i, j, t_ref, tau, F, row, pf):
+    """The contact's outcome into ``row`` (ROW_COLUMNS); False for a no-op (nothing written that counts)."""
+    g = pf[G_]
+    xi, yi, zi, vzi = advance(F[i, PX], F[i, PY], F[i, PZ], F[i, VX], F[i, VY], F[i, VZ], (t_ref - F[i, T0]) + tau, g)
+    xj, yj, zj, vzj = advance(F[j, PX], F[j, PY], F[j, PZ], F[j, VX], F[j, VY], F[j, VZ], (t_ref - F[j, T0]) + tau, g)
+    vxi, vyi, vxj, vyj = F[i, VX], F[i, VY], F[j, VX], F[j, VY]
+    dx, dy, dz = xj - xi, yj - yi, zj - zi
+    norm = math.sqrt(dot_blas(dx, dy, dz, dx, dy, dz))
+    nx, ny, nz = dx / norm, dy / norm, dz / norm
+    u, cr, energy, k1, k2 = respond(vxi - vxj, vyi - vyj, vzi - vzj, F[i, MASS], F[j, MASS], nx, ny, nz,
+                                    pf[RESTITUTION], pf[ELASTIC_BELOW])
+    if not u > 0.0:
+        return False
+    t = t_ref + tau
+    ri = F[i, RAD]
+    values = (t, t + pf[ORIGIN], xi + ri * nx, yi + ri * ny, zi + ri * nz, nx, ny, nz, u, energy, cr,
+              xi, yi, zi, xj, yj, zj, vxi, vyi, vzi, vxj, vyj, vzj,
+              vxi - k1 * nx, vyi - k1 * ny, vzi - k1 * nz, vxj + k2 * nx, vyj + k2 * ny, vzj + k2 * nz)
+    for k in range(ROW_COLUMNS):
+        row[k] = values[k]
+    return True
+
+
+@njit(**JIT)
+def on_collision(i, j, row, F, I, head, air, cand, h, qsize, cnt, pf, pi):
+    """Re-anchor the pair at the contact resolved into ``row`` and schedule what follows."""
+    t = row[0]
+    for c, first in ((i, 11), (j, 14)):
+        F[c, T0] = t
+        F[c, PX], F[c, PY], F[c, PZ] = row[first], row[first + 1], row[first + 2]
+        F[c, VX], F[c, VY], F[c, VZ] = row[first + 12], row[first + 13], row[first + 14]
+        I[c, VER] += 1
+        I[c, NCOLL] += 1
+    I[i, PARTNER], I[j, PARTNER] = j, i
+    if row[10] != pf[RESTITUTION]:
+        cnt[GUARDED] += 1
+    h = schedule_deposit(i, F, I, h, qsize, pf)
+    h = schedule_deposit(j, F, I, h, qsize, pf)
+    if pi[CELLS]:
+        grid_leave(i, I, head)
+        grid_leave(j, I, head)
+        h = grid_enter(i, t, F, I, head, h, qsize, pf, pi)
+        h = grid_enter(j, t, F, I, head, h, qsize, pf, pi)
+    I[i, DONE] = I[j, DONE] = 1  # the pair itself is not re-tested; each other pair once
+    h = test_changed(i, t, False, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+    h = test_changed(j, t, False, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+    I[i, DONE] = I[j, DONE] = 0
+    return h
+
+
+@njit(**JIT)
+def on_crossing(i, code, t, F, I, head, cand, h, qsize, cnt, pf, pi):
+    axis, direction = code >> 1, 1 if code & 1 else -1
+    unlink(i, I, head)
+    I[i, CX + axis] += direction
+    link(i, I, head, pi[MASK])
+    h = test_new_layer(i, axis, direction, t, F, I, head, cand, h, qsize, cnt, pf, pi)
+    return schedule_crossing(i, t, F, I, h, qsize, pf)
+
+
+@njit(**JIT)
+def rebuild(now, F, I, head, air, cand, h, qsize, cnt, pf, pi):
+    """New free-fall reference time T = now: re-book every airborne bomb and test all neighbours."""
+    n = cnt[N_AIR]
+    pf[FRAME_T] = now
+    for k in range(n):
+        head[I[air[k], SLOT]] = EMPTY
+    for k in range(n):
+        i = air[k]
+        place(i, now, F, I, pf)
+        link(i, I, head, pi[MASK])
+        I[i, CVER] += 1
+        h = schedule_crossing(i, now, F, I, h, qsize, pf)
+    for k in range(n):  # adjacency changed arbitrarily: every neighbouring pair, once
+        h = test_changed(air[k], now, True, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+    cnt[REBUILDS] += 1
+    return h
+
+
+# -- growth of the outputs ---------------------------------------------------------------------------
+@njit(**JIT)
+def _grow(a):
+    out = np.empty((2 * a.shape[0],) + a.shape[1:], dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+# -- the loop -----------------------------------------------------------------------------------------
+@njit(**JIT)
+def run(F, I, head, air, cand, h, qsize, cnt, members, mstart, land, rows, pairs, log_kind, log_ref, pf, pi):
+    """Process every event. Returns ``(status, t_storm, h, rows, pairs, n_rows, log_kind, log_ref, n_log)``.
+
+    ``rows``/``pairs``: collision rows (ROW_COLUMNS floats; i < j); the log holds every processed event
+    in order: its kind and burst index / particle id / collision row.
+    """
+    cells = pi[COLLISIONS_ON] and pi[CELLS]
+    n_rows, n_log = 0, 0
+    # the last no-op contact (t, a, b, va, vb, t_ref, tau): an identical row after it is its duplicate
+    nt, na, nb, nva, nvb, nref, ntau = -1.0, -1, -1, -1, -1, -1.0, -1.0
+    while qsize[0] > 0:
+        t, kind, a, b, va, vb, t_ref, tau = pop(h, qsize)
+        if kind == CROSSING:
+            if I[a, CVER] != va or I[a, STATUS] != AIRBORNE:
+                cnt[STALE_CROSSINGS] += 1
+                continue
+        elif kind == DEPOSIT:
+            if I[a, VER] != va:
+                cnt[STALE] += 1
+                continue
+        elif kind == COLLISION:
+            if I[a, VER] != va or I[b, VER] != vb:
+                cnt[STALE] += 1
+                continue
+            if t == nt and a == na and b == nb and va == nva and vb == nvb and t_ref == nref and tau == ntau:
+                cnt[DUPLICATES] += 1
+                continue
+        if cells and t - pf[FRAME_T] > pf[THETA]:
+            if cnt[N_AIR] == 0:
+                pf[FRAME_T] = t
+            else:
+                h = rebuild(t, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+                h = push(h, qsize, t, kind, a, b, va, vb, t_ref, tau)
+                continue
+        if kind == CROSSING:
+            cnt[CROSSINGS] += 1
+            h = on_crossing(a, b, t, F, I, head, cand, h, qsize, cnt, pf, pi)
+            continue
+        cnt[PROCESSED] += 1
+        if cnt[PROCESSED] > pi[MAX_EVENTS]:
+            return STORM, t, h, rows, pairs, n_rows, log_kind, log_ref, n_log
+        if n_log == log_kind.shape[0]:
+            log_kind, log_ref = _grow(log_kind), _grow(log_ref)
+        if kind == BURST:
+            h = on_burst(a, t, members, mstart, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+            ref = a
+        elif kind == DEPOSIT:
+            on_deposit(a, t_ref, tau, F, I, head, air, cnt, land, pf, pi)
+            ref = a
+        else:
+            if n_rows == rows.shape[0]:
+                rows, pairs = _grow(rows), _grow(pairs)
+            if not resolve(a, b, t_ref, tau, F, rows[n_rows], pf):
+                cnt[PROCESSED] -= 1
+                nt, na, nb, nva, nvb, nref, ntau = t, a, b, va, vb, t_ref, tau
+                continue
+            h = on_collision(a, b, rows[n_rows], F, I, head, air, cand, h, qsize, cnt, pf, pi)
+            pairs[n_rows, 0], pairs[n_rows, 1] = a, b
+            ref = n_rows
+            n_rows += 1
+        log_kind[n_log], log_ref[n_log] = kind, ref
+        n_log += 1
+    return OK, 0.0, h, rows, pairs, n_rows, log_kind, log_ref, n_log

@@ -1,0 +1,119 @@
+"""Scheduling: deposits, cell crossings, and the contact tests of one changed particle.
+
+Broad phase and narrow phase are split: a broad phase gathers candidate partners into ``cand``
+(every airborne particle for ``"none"``, the particles booked in a block of cells for ``"cells"``), and
+``test_candidates`` computes the contact roots in one loop (written out, no calls with array
+arguments inside: their reference counting would cost more than the root).
+
+A pair's root is always computed at ``t_ref = max(t0_i, t0_j)``, the later anchor of the two: that is
+the instant at which the reference engine tests it (at the event of the later particle), so any broad
+phase that tests the pair, at whatever time, gets the very same root, bit for bit.
+"""
+from __future__ import annotations
+
+from numba import njit
+
+from .cells import bucket, next_crossing
+from .kernels import JIT, advance, contact_time, time_to_ground
+from .layout import (CELLS, COLLISION, CROSSING, CVER, CX, DEPOSIT, DONE, EMPTY, G_, GROUND, MASK,
+                     N_AIR, NXT, PAIR_TESTS, PARTNER, PX, PY, PZ, RAD, T0, TLAND, VER, VX, VY, VZ)
+from .queue import push
+
+
+@njit(**JIT)
+def schedule_deposit(i, F, I, h, qsize, pf):
+    """Landing of particle i, just (re-)anchored."""
+    tau = time_to_ground(F[i, PZ], F[i, VZ], pf[GROUND], pf[G_])
+    F[i, TLAND] = F[i, T0] + tau
+    return push(h, qsize, F[i, T0] + tau, DEPOSIT, i, -1, I[i, VER], 0, F[i, T0], tau)
+
+
+@njit(**JIT)
+def schedule_crossing(i, now, F, I, h, qsize, pf):
+    t, axis, direction = next_crossing(i, now, F, I, pf)
+    if t < F[i, TLAND]:
+        h = push(h, qsize, t, CROSSING, i, 2 * axis + (1 if direction > 0 else 0), I[i, CVER], 0, t, 0.0)
+    return h
+
+
+@njit(**JIT)
+def test_candidates(c, n_cand, now, F, I, cand, h, qsize, cnt, pf):
+    """Schedule c's next contact with each candidate if it comes before both landings (and not before
+    ``now``: a root found late, at a crossing, that lies in the past was scheduled when it was found
+    first). A pair still anchored at its own mutual contact is never re-tested (phantom repeat)."""
+    g = pf[G_]
+    for k in range(n_cand):
+        p = cand[k]
+        if I[c, PARTNER] == p and I[p, PARTNER] == c:
+            continue
+        cnt[PAIR_TESTS] += 1
+        t_ref = max(F[c, T0], F[p, T0])
+        xc, yc, zc, vzc = F[c, PX], F[c, PY], F[c, PZ], F[c, VZ]
+        if F[c, T0] < t_ref:  # the later-anchored one is at its anchor (advancing by 0 is the identity)
+            xc, yc, zc, vzc = advance(xc, yc, zc, F[c, VX], F[c, VY], vzc, t_ref - F[c, T0], g)
+        xp, yp, zp, vzp = F[p, PX], F[p, PY], F[p, PZ], F[p, VZ]
+        if F[p, T0] < t_ref:
+            xp, yp, zp, vzp = advance(xp, yp, zp, F[p, VX], F[p, VY], vzp, t_ref - F[p, T0], g)
+        tau = contact_time(xc - xp, yc - yp, zc - zp, F[c, VX] - F[p, VX], F[c, VY] - F[p, VY], vzc - vzp,
+                           F[c, RAD] + F[p, RAD])
+        t_hit = t_ref + tau
+        if t_hit < min(F[c, TLAND], F[p, TLAND]) and t_hit >= now:
+            a, b = (c, p) if c < p else (p, c)
+            h = push(h, qsize, t_hit, COLLISION, a, b, I[a, VER], I[b, VER], t_ref, tau)
+    return h
+
+
+@njit(**JIT)
+def gather_airborne(I, air, cand, cnt):
+    """All-pairs broad phase: every airborne particle not marked DONE."""
+    n = 0
+    for k in range(cnt[N_AIR]):
+        p = air[k]
+        if not I[p, DONE]:
+            cand[n] = p
+            n += 1
+    return n
+
+
+@njit(**JIT)
+def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mask):
+    """Particles booked in the block of cells [lo, hi] (inclusive), other than c and not DONE;
+    ``newer_only``: only larger ids than c (each pair once when every particle gathers)."""
+    n = 0
+    for x in range(lo0, hi0 + 1):
+        for y in range(lo1, hi1 + 1):
+            for z in range(lo2, hi2 + 1):
+                p = head[bucket(x, y, z, mask)]
+                while p != EMPTY:
+                    if (I[p, CX] == x and I[p, CX + 1] == y and I[p, CX + 2] == z and p != c and not I[p, DONE]
+                            and (not newer_only or p > c)):
+                        cand[n] = p
+                        n += 1
+                    p = I[p, NXT]
+    return n
+
+
+@njit(**JIT)
+def test_changed(c, now, newer_only, F, I, head, air, cand, h, qsize, cnt, pf, pi):
+    """Contacts of c (just anchored, or after a rebuild) with its possible partners."""
+    if pi[CELLS]:
+        x, y, z = I[c, CX], I[c, CX + 1], I[c, CX + 2]
+        n = gather_block(c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, I, head, cand, pi[MASK])
+    else:
+        n = gather_airborne(I, air, cand, cnt)
+    return test_candidates(c, n, now, F, I, cand, h, qsize, cnt, pf)
+
+
+@njit(**JIT)
+def test_new_layer(c, axis, direction, now, F, I, head, cand, h, qsize, cnt, pf, pi):
+    """After c crossed into a new cell along ``axis``: the 9 cells that just became adjacent."""
+    x, y, z = I[c, CX], I[c, CX + 1], I[c, CX + 2]
+    lo0, hi0, lo1, hi1, lo2, hi2 = x - 1, x + 1, y - 1, y + 1, z - 1, z + 1
+    if axis == 0:
+        lo0 = hi0 = x + direction
+    elif axis == 1:
+        lo1 = hi1 = y + direction
+    else:
+        lo2 = hi2 = z + direction
+    n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, I, head, cand, pi[MASK])
+    return test_candidates(c, n, now, F, I, cand, h, qsize, cnt, pf)

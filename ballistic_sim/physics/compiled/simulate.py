@@ -1,0 +1,67 @@
+"""simulate_compiled: ``physics.simulate.simulate`` with the compiled engine (same RunResult)."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..audit import Audit
+from ..engine import EngineConfig
+from ..records import Recorder, summarize
+from ..sampling import sample
+from ..scene import Scene
+from ..simulate import RunResult
+from .engine import CompiledEngine
+
+
+def deposit_columns(engine: CompiledEngine) -> dict[str, np.ndarray]:
+    """The Recorder's deposit table, filled from the landing array instead of N DepositEvents.
+
+    Uses the Recorder's own column code, so both engines' tables are built the same way; it sets the
+    two landing arrays that Recorder.__call__ would fill event by event.
+    """
+    landing = engine.run().landing
+    recorder = Recorder(engine)
+    recorder._t_land[:] = landing[:, 1]
+    recorder._landing[:] = landing[:, 2:8]
+    return recorder.deposits()
+
+
+def collision_columns(engine: CompiledEngine) -> dict[str, np.ndarray]:
+    r = engine.run()
+    rows, pairs, burst = r.collision_rows, r.collision_pairs, engine.initial.burst
+    i, j = pairs[:, 0].copy(), pairs[:, 1].copy()
+    return {
+        "t": rows[:, 1].copy(), "i": i, "j": j,
+        "x": rows[:, 2].copy(), "y": rows[:, 3].copy(), "z": rows[:, 4].copy(),
+        "normal_speed": rows[:, 8].copy(), "energy_lost": rows[:, 9].copy(),
+        "same_burst": burst[i] == burst[j],
+    }
+
+
+def simulate_compiled(scene: Scene, seed: int | None = None, collisions: bool | None = None,
+                      broadphase: str = "cells", audit: bool = False) -> RunResult:
+    """Run one eruption with the compiled engine; the arguments and result are ``simulate``'s.
+
+    ``audit=True`` replays the events through the Audit after the run (O(N^2) per event: small scenes).
+    """
+    seed = scene.seed if seed is None else seed
+    start = time.perf_counter()
+    engine = CompiledEngine(sample(scene, seed), EngineConfig.from_scene(scene, collisions), broadphase)
+    engine.run()
+    auditor = None
+    if audit:
+        auditor = Audit(engine)
+        for event in engine.events():
+            auditor(event)
+    deposits, collision_rows = deposit_columns(engine), collision_columns(engine)
+    wall = time.perf_counter() - start
+    return RunResult(
+        scene=scene,
+        seed=seed,
+        collisions_enabled=engine.config.collisions,
+        deposits=deposits,
+        collisions=collision_rows,
+        summary=summarize(deposits, collision_rows, engine, wall, seed),
+        audit=auditor.finish() if auditor is not None else None,
+    )

@@ -1,0 +1,169 @@
+"""The compiled engine against the reference engine: identical events and records, bit for bit, for
+both broad phases, on Table 2, dense scenes and every hard case; audit of its replayed events; the
+watchdog; determinism; the numpy rounding orders its kernels copy."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ballistic_sim.physics.compiled import CompiledEngine, simulate_compiled
+from ballistic_sim.physics.compiled.kernels import dot_blas, dot_einsum
+from ballistic_sim.physics.engine import CollisionEvent, Engine, EngineConfig, EventStormError
+from ballistic_sim.physics.sampling import sample
+from ballistic_sim.physics.scene import apply_overrides, default_scene, load_scene
+from ballistic_sim.physics.simulate import simulate
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+HARD = sorted((CONFIG / "hard_cases").glob("*.yaml"))
+TABLE2 = default_scene()
+MODES = ("none", "cells")
+
+
+def dense(restitution: float):
+    return apply_overrides(TABLE2, ["bursts.last_burst_time=1", "vent.offset_sigma=1",
+                                    "particles.diameter.mean=1.5", f"collisions.restitution={restitution}"])
+
+
+SCENES = {"table2": TABLE2, **{f"dense-cr{cr}": dense(cr) for cr in (0.0, 0.5, 1.0)},
+          **{f"hard-{p.stem}": load_scene(p) for p in HARD}}
+_reference: dict = {}
+
+
+def reference(name):
+    if name not in _reference:
+        _reference[name] = simulate(SCENES[name])
+    return _reference[name]
+
+
+def assert_same_result(ref, got, same_stale: bool):
+    assert list(got.deposits) == list(ref.deposits)
+    for key, column in ref.deposits.items():
+        assert got.deposits[key].dtype == column.dtype, key
+        assert np.array_equal(got.deposits[key], column, equal_nan=True), key
+    assert list(got.collisions) == list(ref.collisions)
+    for key, column in ref.collisions.items():
+        assert got.collisions[key].dtype == column.dtype, key
+        assert np.array_equal(got.collisions[key], column), key
+    for key, value in ref.summary.items():
+        if key == "wall_time_s" or (key == "stale_events" and not same_stale):
+            continue
+        assert got.summary[key] == value, key
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("name", list(SCENES))
+def test_identical_to_the_reference_engine(name, mode):
+    """Every record bit for bit; the cell broad phase tests other pairs, so only its count of outdated
+    queue entries (stale_events) may differ."""
+    ref = reference(name)
+    got = simulate_compiled(SCENES[name], broadphase=mode)
+    assert_same_result(ref, got, same_stale=(mode == "none"))
+    if name == "table2":
+        assert ref.summary["collisions"] > 100
+
+
+def _event_key(e):
+    fields = {k: v for k, v in vars(e).items()}
+    return type(e).__name__, {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in fields.items()}
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_same_event_sequence_with_every_field(mode):
+    """The replayed events equal the reference engine's, field by field (velocities before and after,
+    normals, positions of both bombs), in the same order."""
+    scene = dense(0.5)
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    ref = [_event_key(e) for e in Engine(initial, config).events()]
+    got = [_event_key(e) for e in CompiledEngine(initial, config, mode).events()]
+    assert len(got) == len(ref)
+    assert sum(k == "CollisionEvent" for k, _ in ref) > 100
+    assert got == ref
+
+
+@pytest.mark.parametrize("cell_factor, reframe", [(1.001, 0.01), (1.001, 10.0), (5.0, 0.002)])
+def test_cell_size_and_frame_age_do_not_change_results(cell_factor, reframe):
+    """Tight cells (many crossings, contacts right at the margin) and frequent or rare rebuilds of the
+    free-fall frame: still the reference engine's events."""
+    scene = dense(0.5)
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    ref = [_event_key(e) for e in Engine(initial, config).events()]
+    engine = CompiledEngine(initial, config, "cells", cell_size=cell_factor * initial.diameter.max(),
+                            reframe_interval=reframe)
+    got = [_event_key(e) for e in engine.events()]
+    assert got == ref
+    assert engine.counters["crossings"] > 0 and engine.counters["rebuilds"] > 0
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_replayed_events_pass_the_audit(mode):
+    scene = apply_overrides(TABLE2, ["bursts.last_burst_time=0.5", "vent.offset_sigma=2",
+                                     "particles.diameter={mean: 1.0, sigma: 0.3}", "collisions.restitution=0.5"])
+    result = simulate_compiled(scene, broadphase=mode, audit=True)
+    assert result.summary["particles"] <= 150
+    assert result.summary["collisions"] >= 10
+    assert result.audit["max_momentum_error"] <= 1e-12
+
+
+def test_audit_sees_the_engine_clock_during_replay():
+    scene = dense(1.0)
+    engine = CompiledEngine(sample(scene, 1), EngineConfig.from_scene(scene))
+    seen = []
+    for event in engine.events():
+        seen.append((engine.now_local, engine.now, event.t))
+    assert all(now == t for _, now, t in seen)
+    assert [local for local, _, _ in seen] == sorted(local for local, _, _ in seen)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_event_storm_raises(mode):
+    scene = apply_overrides(dense(0.0), ["limits.max_events=300"])
+    with pytest.raises(EventStormError, match="more than 300 events"):
+        CompiledEngine(sample(scene, 1), EngineConfig.from_scene(scene), mode).run()
+    with pytest.raises(EventStormError, match="more than 300 events"):  # as the reference engine does
+        for _ in Engine(sample(scene, 1), EngineConfig.from_scene(scene)).events():
+            pass
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_deterministic(mode):
+    a = simulate_compiled(dense(0.5), broadphase=mode)
+    b = simulate_compiled(dense(0.5), broadphase=mode)
+    assert_same_result(a, b, same_stale=True)
+
+
+def test_collisions_off_and_empty_outputs():
+    ref = simulate(TABLE2, collisions=False)
+    for mode in MODES:
+        got = simulate_compiled(TABLE2, collisions=False, broadphase=mode)
+        assert_same_result(ref, got, same_stale=True)
+        assert got.summary["collisions"] == 0 and got.collisions["t"].dtype == float
+
+
+def test_bad_arguments_say_what_is_wrong():
+    initial, config = sample(TABLE2, 1), EngineConfig.from_scene(TABLE2)
+    with pytest.raises(ValueError, match="broadphase"):
+        CompiledEngine(initial, config, "octree")
+    with pytest.raises(ValueError, match="cell_size"):
+        CompiledEngine(initial, config, "cells", cell_size=0.5 * initial.diameter.max())
+
+
+def test_kernels_sum_in_numpys_order():
+    """The compiled dot products round as numpy's einsum and BLAS dot do on this machine; a numpy build
+    with other SIMD or BLAS kernels would break the engines' bit-identity, and fails here first."""
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(2000, 3)) * rng.lognormal(0.0, 3.0, (2000, 1))
+    b = rng.normal(size=(2000, 3))
+    einsum = np.einsum("ij,ij->i", a, b)
+    assert all(dot_einsum(*x, *y) == e for x, y, e in zip(a.tolist(), b.tolist(), einsum.tolist()))
+    assert all(dot_blas(*x, *y) == float(np.dot(np.array(x), np.array(y))) for x, y in zip(a.tolist(), b.tolist()))
+    assert all(dot_blas(*x, *x) == float(np.array(x) @ np.array(x)) for x in a.tolist())
+
+
+def test_collision_events_rebuilt_from_rows():
+    scene = dense(0.5)
+    engine = CompiledEngine(sample(scene, 1), EngineConfig.from_scene(scene))
+    collisions = [e for e in engine.events() if isinstance(e, CollisionEvent)]
+    assert len(collisions) == len(engine.run().collision_pairs) == engine.n_collisions.sum() // 2
+    assert all(e.i < e.j for e in collisions)
