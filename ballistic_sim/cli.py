@@ -28,7 +28,14 @@ def _simulate(args: argparse.Namespace) -> None:
     scene = load_scene(resolve_scene_path(args.scene), args.set or ())
     out = Path(args.out)
     _writable_dir(out)
-    result = simulate(scene, seed=args.seed, collisions=False if args.no_collisions else None, audit=args.audit)
+    collisions = False if args.no_collisions else None
+    if args.engine == "python":
+        result = simulate(scene, seed=args.seed, collisions=collisions, audit=args.audit)
+    else:
+        from .physics.compiled import simulate_compiled
+
+        result = simulate_compiled(scene, seed=args.seed, collisions=collisions, broadphase=args.broadphase,
+                                   audit=args.audit)
     write_table({k: result.deposits[k] for k in DEPOSIT_COLUMNS}, out / "deposits", args.format)
     write_table({k: result.collisions[k] for k in COLLISION_COLUMNS}, out / "collisions", args.format)
     summary = dict(result.summary, scene=scene.name, collisions_enabled=result.collisions_enabled)
@@ -95,6 +102,11 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--no-collisions", action="store_true", help="particles pass through each other")
     sim.add_argument("--out", required=True, help="output folder (created if missing)")
     sim.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="table format")
+    sim.add_argument("--engine", choices=("compiled", "python"), default="compiled",
+                     help="compiled (numba; the first run on a machine compiles for ~40 s, then cached) or the "
+                          "pure-Python reference engine; both give identical outputs")
+    sim.add_argument("--broadphase", choices=("cells", "none"), default="none",
+                     help="compiled engine's contact search: free-fall cell lists, or all pairs")
     sim.add_argument("--audit", action="store_true",
                      help="check invariants at every event and brute-force missed contacts (O(N^2): small scenes)")
     sim.set_defaults(run=_simulate)

@@ -256,3 +256,17 @@ def test_console_script_bad_scene_is_one_line_error(tmp_path):
 def test_console_script_unknown_option_is_one_line_error(tmp_path):
     r = _script("simulate", "--bogus", "--out", tmp_path / "out")
     assert_one_line_error(r.returncode, r.stderr, "--bogus")
+
+
+def test_every_engine_writes_the_same_bytes(tmp_path, capsys):
+    """The compiled engine (both contact searches) and the Python reference give identical files."""
+    runs = {"python": ["--engine", "python"], "none": ["--broadphase", "none"], "cells": ["--broadphase", "cells"]}
+    for name, flags in runs.items():
+        rc, _, err = run_main(["simulate", *SMALL, "--set", "vent.offset_sigma=3", *flags,
+                               "--out", tmp_path / name], capsys)
+        assert rc == 0, err
+    for table in ("deposits.parquet", "collisions.parquet"):
+        reference = (tmp_path / "python" / table).read_bytes()
+        assert (tmp_path / "none" / table).read_bytes() == reference
+        assert (tmp_path / "cells" / table).read_bytes() == reference
+    assert json.loads((tmp_path / "cells" / "summary.json").read_text())["collisions"] > 0
