@@ -1,0 +1,120 @@
+"""Smoke test of benchmarks/: every benchmark function runs on a tiny scene and returns well-formed
+rows. No timing is asserted (timings belong to `make bench`, not to the test suite)."""
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+
+import fixed_step  # noqa: E402
+import speed  # noqa: E402
+from ballistic_sim.physics.sampling import sample  # noqa: E402
+from ballistic_sim.physics.scene import load_scene  # noqa: E402
+from ballistic_sim.physics.simulate import simulate  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    return load_scene(speed.TABLE2, ["bursts.last_burst_time=0.3", "bursts.particles_per_burst.mean=6"])
+
+
+def test_scaling_rows(tiny):
+    rows, notes = speed.bench_scaling(tiny, [2, 4], [speed.PYTHON], seed=1, repeat=2, slow_s=math.inf,
+                                      max_run_s=math.inf)
+    assert [r["particles_per_burst"] for r in rows] == [2, 4]
+    for r in rows:
+        assert r["engine"] == speed.PYTHON.name
+        assert r["particles"] == 3 * r["particles_per_burst"]
+        assert r["events"] > 0 and r["wall_time_s"] > 0 and len(r["wall_times_s"]) == 2
+        assert r["us_per_event"] == pytest.approx(1e6 * r["wall_time_s"] / r["events"])
+    assert notes == []
+
+
+def test_scaling_skips_sizes_projected_too_slow(tiny):
+    rows, notes = speed.bench_scaling(tiny, [2, 200], [speed.PYTHON], seed=1, repeat=1, slow_s=math.inf,
+                                      max_run_s=1e-9)
+    assert len(rows) == 1 and len(notes) == 1 and "skipped" in notes[0]
+
+
+def test_close_pairs_matches_brute_force():
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(-5, 5, (300, 3))
+    reach = rng.uniform(0.1, 0.6, 300)
+    a, b = fixed_step.close_pairs(pos, reach)
+    found = {(min(i, j), max(i, j)) for i, j in zip(a.tolist(), b.tolist())}
+    assert len(found) == len(a)  # each pair once
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+    i, j = np.nonzero(np.triu(d < reach[:, None] + reach[None], k=1))
+    assert found == set(zip(i.tolist(), j.tolist()))
+
+
+def test_fixed_step_without_collisions_lands_exactly(tiny):
+    exact = simulate(tiny, seed=1, collisions=False)
+    result = fixed_step.run_fixed_step(sample(tiny, 1), tiny, 0.01, collisions=False)
+    assert result.complete and not result.collisions["t"].size
+    np.testing.assert_allclose(result.landing[:, 0], exact.deposits["x"], atol=1e-9)
+    np.testing.assert_allclose(result.t_land, exact.deposits["t_land"], atol=1e-9)
+
+
+def test_fixed_step_converges_on_a_head_on_pair():
+    scene = load_scene(Path(speed.ROOT) / "config" / "fig4_encounter.yaml")
+    exact = simulate(scene)
+    coarse, fine = (fixed_step.compare(exact.deposits, exact.collisions,
+                                       fixed_step.run_fixed_step(sample(scene), scene, dt))
+                    for dt in (1e-2, 1e-4))
+    assert fine["landing_error_p99_m"] < coarse["landing_error_p99_m"] or coarse["landing_error_p99_m"] < 1e-9
+    assert fine["collisions_missed"] == 0
+
+
+def test_match_collisions_counts():
+    exact = {"t": np.array([1.0, 2.0]), "i": np.array([0, 1]), "j": np.array([1, 2])}
+    approx = {"t": np.array([1.001, 5.0]), "i": np.array([1, 3]), "j": np.array([0, 4])}
+    assert fixed_step.match_collisions(exact, approx, 0.01) == (1, 1, 1)
+
+
+def test_speed_vs_error_study(tiny):
+    study = speed.bench_fixed_step(tiny, 1, [0.05, 0.01], [speed.PYTHON], repeat=1, cap_s=math.inf)
+    assert study["particles"] == 18 and study["exact"][0]["engine"] == speed.PYTHON.name
+    for row in study["fixed_step"]:
+        assert row["complete"] and row["landing_error_p99_m"] >= 0
+        assert row["collisions_matched"] + row["collisions_missed"] == row["collisions_exact"]
+    assert set(study["ratio_at_1mm"][speed.PYTHON.name]) == {"landing_error_p99_m",
+                                                           "landing_error_median_collided_m"}
+
+
+def test_ratio_interpolates_and_bounds():
+    curve = [{"dt": 1e-2, "wall_time_s": 1.0, "err": 1e-1, "complete": True},
+             {"dt": 1e-3, "wall_time_s": 10.0, "err": 1e-2, "complete": True}]
+    out = speed.ratio_at(0.5, curve, "err", target=3e-2)
+    assert out["status"] == "interpolated" and 1.0 < out["fixed_step_wall_s"] < 10.0
+    out = speed.ratio_at(0.5, curve, "err", target=1e-3)
+    assert out["ratio_lower_bound"] == pytest.approx(20.0)
+    assert out["extrapolated_ratio"] == pytest.approx(200.0)
+
+
+def test_ensemble_rows(tiny):
+    row = speed.eruptions_per_second(speed.PYTHON, tiny, workers=1, count=2)
+    assert row["eruptions"] == 2 and row["workers"] == 1 and row["events_total"] > 0
+    assert row["projected_1000_s"] == pytest.approx(1000.0 / row["eruptions_per_s"])
+
+
+def test_report_files(tmp_path, tiny, monkeypatch):
+    plan = speed.Plan(per_burst=[2], repeat=1, slow_s=math.inf, max_run_s=math.inf,
+                      error_scene_overrides=["bursts.last_burst_time=0.3", "bursts.particles_per_burst.mean=4"],
+                      dts=[0.05], fixed_cap_s=math.inf, ensemble_python=2, ensemble_budget_s=0.1, workers=[1])
+    monkeypatch.setattr(speed, "load_scene", lambda path, overrides=(): tiny)
+    monkeypatch.setattr(speed, "available_engines", lambda: [speed.PYTHON])
+    report = speed.run(plan, tmp_path, "smoke")
+    saved = json.loads((tmp_path / "speed.json").read_text())
+    assert saved["machine"]["nproc"] >= 1 and saved["machine"]["engines"] == [speed.PYTHON.name]
+    assert {"scaling", "speed_vs_error", "ensemble"} <= set(saved)
+    assert (tmp_path / "speed_scaling.png").stat().st_size > 0
+    assert (tmp_path / "speed_vs_error.png").stat().st_size > 0
+    assert "| engine |" in (tmp_path / "speed.md").read_text()
+    assert report["mode"] == "smoke"
