@@ -161,6 +161,20 @@ def test_kernels_sum_in_numpys_order():
     assert all(dot_blas(*x, *x) == float(np.array(x) @ np.array(x)) for x in a.tolist())
 
 
+@pytest.mark.parametrize("mode", MODES)
+def test_heap_growth_and_overflow_retry(mode, monkeypatch):
+    """A heap far too small to start with: grown while running, and where one event overflows it, the
+    run is redone with a larger one; the events are still the reference engine's."""
+    import ballistic_sim.physics.compiled.engine as compiled_engine
+    monkeypatch.setattr(compiled_engine, "HEAP_ROWS", 0)
+    scene = dense(0.5)
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    ref = [_event_key(e) for e in Engine(initial, config).events()]
+    engine = CompiledEngine(initial, config, mode)
+    assert [_event_key(e) for e in engine.events()] == ref
+    assert engine.counters["heap_capacity"] > len(initial.burst_times) + 16
+
+
 def test_collision_events_rebuilt_from_rows():
     scene = dense(0.5)
     engine = CompiledEngine(sample(scene, 1), EngineConfig.from_scene(scene))

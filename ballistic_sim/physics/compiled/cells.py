@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels import INLINE, JIT
+from .kernels import FLAT, INLINE
 from .layout import CELL_X, CX, EMPTY, FRAME_T, G_, NXT, PRV, PX, SLOT, T0, VX
 
 _MIX = (np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F), np.uint64(0x165667B19E3779F9))
@@ -40,7 +40,7 @@ def bucket(cx, cy, cz, mask):
     return np.int64(h & np.uint64(mask))
 
 
-@njit(**JIT)
+@njit(**FLAT)
 def place(i, t, F, I, pf):
     """Book particle i in the cell that holds its free-fall position at time t."""
     d = F[i, T0] - pf[FRAME_T]
@@ -51,7 +51,7 @@ def place(i, t, F, I, pf):
         I[i, CX + axis] = np.int64(math.floor((a + w * (t - F[i, T0])) / pf[CELL_X + axis]))
 
 
-@njit(**JIT)
+@njit(**FLAT)
 def link(i, I, head, mask):
     s = bucket(I[i, CX], I[i, CX + 1], I[i, CX + 2], mask)
     I[i, SLOT] = s
@@ -62,7 +62,7 @@ def link(i, I, head, mask):
     head[s] = i
 
 
-@njit(**JIT)
+@njit(**FLAT)
 def unlink(i, I, head):
     nxt, prv = I[i, NXT], I[i, PRV]
     if prv != EMPTY:
@@ -74,7 +74,7 @@ def unlink(i, I, head):
     I[i, SLOT] = EMPTY
 
 
-@njit(**JIT)
+@njit(**FLAT)
 def next_crossing(i, now, F, I, pf):
     """(time, axis, direction) of particle i's next cell-face crossing; time inf if it never crosses."""
     best, best_axis, best_dir = math.inf, 0, 0

@@ -16,11 +16,13 @@ diameter times ``1 + CELL_MARGIN`` (the margin keeps contacts clear of rounding 
 Frame reference time: rebuilt every ``reframe_interval`` s (default ``sqrt(3 cell_z / g)``, which
 balances the rebuild cost against the extra crossings of an aging frame, see loop.py).
 
-Memory, per particle (about 0.6 kB; N = 2e6 needs ~1.3 GB plus the collision rows): state F 80 B and
-I 104 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
-bucket heads 16-32 B (int64, load 1/4 to 1/2), the event heap 64 B a row with about 4 rows per
-airborne bomb (deposit, crossing, pending contacts, outdated rows not yet popped: 256 B), the event log
-9 B an event (~3 an bomb). Each collision adds a 248-byte row (29 floats, 2 ids).
+Memory, per particle (about 0.75 kB; N = 2e6 needs ~1.5 GB plus the collision rows): state F 80 B
+and I 104 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
+bucket heads 16-32 B (int64, load 1/4 to 1/2, cells only) or the column-wise copy of the airborne
+anchors 96 B (all pairs only), the event heap 88 B a slot (64 B row, 16 B key, 8 B free list) with at
+least 4 slots per bomb (deposit, crossing, pending contacts, outdated rows not yet popped), grown by
+doubling when 3/4 full, the event log 9 B an event (~3 an bomb). Each collision adds a 248-byte row
+(29 floats, 2 ids).
 """
 from __future__ import annotations
 
@@ -35,11 +37,12 @@ from ..sampling import InitialState
 from . import layout as L
 from . import loop
 from .cells import table_size
-from .queue import new_heap
+from .queue import grow_heap, nearly_full, new_heap
 
 BROADPHASES = ("cells", "none")
 CELL_FACTOR = 2.0
 CELL_MARGIN = 1e-3
+HEAP_ROWS = 4  # initial heap slots per particle (it grows while running, see queue.py)
 
 
 @dataclass(frozen=True)
@@ -97,38 +100,13 @@ class CompiledEngine:
         init, cfg = self.initial, self.config
         n, n_bursts = len(init), len(init.burst_times)
         cells = self.broadphase == "cells" and cfg.collisions
-        F = np.empty((n, L.F_COLUMNS))
-        F[:, L.T0] = 0.0
-        F[:, L.PX:L.PZ + 1] = init.position
-        F[:, L.VX:L.VZ + 1] = init.velocity
-        F[:, L.RAD] = 0.5 * init.diameter
-        F[:, L.MASS] = init.mass
-        F[:, L.TLAND] = np.inf
-        I = np.zeros((n, L.I_COLUMNS), dtype=np.int64)
-        I[:, [L.PARTNER, L.NXT, L.PRV, L.SLOT]] = L.EMPTY
-        buckets = table_size(n) if cells else 1
-        h, qsize = new_heap(4 * n + n_bursts + 16)
-        h[:n_bursts] = 0.0  # rows (t, BURST, b, -1, 0, 0, 0, 0), as the reference engine's tuples
-        h[:n_bursts, 0] = [float(t) - self.origin for t in init.burst_times]  # increasing: already a heap
-        h[:n_bursts, 1] = L.BURST
-        h[:n_bursts, 2] = np.arange(n_bursts)
-        h[:n_bursts, 3] = -1
-        qsize[0] = n_bursts
-        cnt = np.zeros(L.N_COUNTERS, dtype=np.int64)
-        pf = np.zeros(L.PF_SIZE)
-        pf[[L.G_, L.GROUND, L.RESTITUTION, L.ELASTIC_BELOW, L.ORIGIN, L.THETA]] = (
-            cfg.gravity, cfg.ground_z, cfg.restitution, cfg.elastic_below, self.origin, self.reframe_interval)
-        pf[L.CELL_X:L.CELL_Z + 1] = self.cell_size
-        pi = np.zeros(L.PI_SIZE, dtype=np.int64)
-        pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK]] = (int(cfg.collisions), int(cells), self.max_events,
-                                                                buckets - 1)
-        land = np.full((n, 8), np.nan)
-        n_rows0, n_log0 = max(16, n // 4), 3 * n + n_bursts + 16
-        out = loop.run(F, I, np.full(buckets, L.EMPTY, dtype=np.int64), np.zeros(n, dtype=np.int64),
-                       np.zeros(n, dtype=np.int64), h, qsize, cnt, self._members, self._mstart, land,
-                       np.empty((n_rows0, loop.ROW_COLUMNS)), np.empty((n_rows0, 2), dtype=np.int64),
-                       np.empty(n_log0, dtype=np.int8), np.empty(n_log0, dtype=np.int64), pf, pi)
-        status, t_storm, _, rows, pairs, n_rows, log_kind, log_ref, n_log = out
+        capacity = HEAP_ROWS * n + n_bursts + 16
+        while True:  # the heap has a fixed size inside the loop (see queue.py): retry with twice the room
+            F, I, cnt, out = self._attempt(capacity, n, n_bursts, cells)
+            if out[0] != loop.OVERFLOW:
+                break
+            capacity *= 2
+        status, t_storm, rows, pairs, n_rows, log_kind, log_ref, n_log = out
         self.processed, self.stale, self.guarded = int(cnt[L.PROCESSED]), int(cnt[L.STALE]), int(cnt[L.GUARDED])
         if status == loop.STORM:
             raise EventStormError(
@@ -140,14 +118,61 @@ class CompiledEngine:
             "processed": self.processed, "stale": self.stale, "guarded": self.guarded,
             "crossings": int(cnt[L.CROSSINGS]), "stale_crossings": int(cnt[L.STALE_CROSSINGS]),
             "rebuilds": int(cnt[L.REBUILDS]), "pair_tests": int(cnt[L.PAIR_TESTS]),
-            "duplicates": int(cnt[L.DUPLICATES]),
+            "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": self._heap_capacity,
         }
-        self.result = CompiledRun(landing=land, collision_rows=rows[:n_rows], collision_pairs=pairs[:n_rows],
+        self.result = CompiledRun(landing=self._land, collision_rows=rows[:n_rows], collision_pairs=pairs[:n_rows],
                                   n_collisions=self.n_collisions, log_kind=log_kind[:n_log],
                                   log_ref=log_ref[:n_log], counters=self.counters)
         if n_log:  # the clock after the last event, as the reference engine leaves it
             self.now_local, self.now = self._times(int(log_kind[n_log - 1]), int(log_ref[n_log - 1]))
         return self.result
+
+    def _attempt(self, capacity, n, n_bursts, cells):
+        """One run from the initial state with a heap of ``capacity`` rows: (F, I, counters, loop output)."""
+        init, cfg = self.initial, self.config
+        F = np.empty((n, L.F_COLUMNS))
+        F[:, L.T0] = 0.0
+        F[:, L.PX:L.PZ + 1] = init.position
+        F[:, L.VX:L.VZ + 1] = init.velocity
+        F[:, L.RAD] = 0.5 * init.diameter
+        F[:, L.MASS] = init.mass
+        F[:, L.TLAND] = np.inf
+        I = np.zeros((n, L.I_COLUMNS), dtype=np.int64)
+        I[:, [L.PARTNER, L.NXT, L.PRV, L.SLOT]] = L.EMPTY
+        buckets = table_size(n) if cells else 1
+        bursts = np.zeros((n_bursts, 8))  # rows (t, BURST, b, -1, 0, 0, 0, 0), as the reference engine's tuples
+        bursts[:, 0] = [float(t) - self.origin for t in init.burst_times]  # increasing: already a heap
+        bursts[:, 1] = L.BURST
+        bursts[:, 2] = np.arange(n_bursts)
+        bursts[:, 3] = -1
+        h, hk, qsize = new_heap(capacity, bursts)
+        cnt = np.zeros(L.N_COUNTERS, dtype=np.int64)
+        pf = np.zeros(L.PF_SIZE)
+        pf[[L.G_, L.GROUND, L.RESTITUTION, L.ELASTIC_BELOW, L.ORIGIN, L.THETA]] = (
+            cfg.gravity, cfg.ground_z, cfg.restitution, cfg.elastic_below, self.origin, self.reframe_interval)
+        pf[L.CELL_X:L.CELL_Z + 1] = self.cell_size
+        pi = np.zeros(L.PI_SIZE, dtype=np.int64)
+        pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK]] = (int(cfg.collisions), int(cells), self.max_events,
+                                                                buckets - 1)
+        land = self._land = np.full((n, 8), np.nan)
+        n_rows0, n_log0 = max(16, n // 4), 3 * n + n_bursts + 16
+        head, air, cand = np.full(buckets, L.EMPTY, dtype=np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64)
+        rows, pairs = np.empty((n_rows0, loop.ROW_COLUMNS)), np.empty((n_rows0, 2), dtype=np.int64)
+        log_kind, log_ref = np.empty(n_log0, dtype=np.int8), np.empty(n_log0, dtype=np.int64)
+        dup = np.full(7, -1.0)
+        FA = np.zeros((L.FA_ROWS, n if cfg.collisions and not cells else 0))
+        while True:
+            status, t_storm = loop.run(F, I, head, air, FA, cand, h, hk, qsize, cnt, self._members, self._mstart, land,
+                                       rows, pairs, log_kind, log_ref, pf, pi, dup)
+            if status != loop.ROOM:
+                break
+            if nearly_full(hk, qsize):
+                h, hk, qsize = grow_heap(h, hk, qsize)
+            rows, pairs = _grown(rows, int(cnt[L.N_ROWS])), _grown(pairs, int(cnt[L.N_ROWS]))
+            log_kind, log_ref = _grown(log_kind, int(cnt[L.N_LOG])), _grown(log_ref, int(cnt[L.N_LOG]))
+        n_rows, n_log = int(cnt[L.N_ROWS]), int(cnt[L.N_LOG])
+        self._heap_capacity = int(hk.shape[0])
+        return F, I, cnt, (status, t_storm, rows, pairs, n_rows, log_kind, log_ref, n_log)
 
     # -- replay ------------------------------------------------------------------------------------------
     def _times(self, kind: int, ref: int) -> tuple[float, float]:
@@ -173,6 +198,15 @@ class CompiledEngine:
                 yield DepositEvent(t=self.now, id=ref, position=row[2:5].copy(), velocity=row[5:8].copy())
             else:
                 yield collision_event(r.collision_rows[ref], *r.collision_pairs[ref].tolist(), burst)
+
+
+def _grown(a: np.ndarray, used: int) -> np.ndarray:
+    """``a`` with room for twice as many rows (the first ``used`` kept); room only where it is full."""
+    if used < a.shape[0]:
+        return a
+    out = np.empty((2 * a.shape[0],) + a.shape[1:], dtype=a.dtype)
+    out[:used] = a[:used]
+    return out
 
 
 def collision_event(row: np.ndarray, i: int, j: int, burst: np.ndarray) -> CollisionEvent:

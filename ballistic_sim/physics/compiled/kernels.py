@@ -28,6 +28,10 @@ from ..collide import CONTACT_TOLERANCE
 
 JIT = dict(cache=True, error_model="numpy")
 INLINE = dict(JIT, inline="always")  # small hot helpers: no call overhead, no refcounting of arguments
+# Helpers that only index arrays they are given: no NRT, so no atomic reference counting of their array
+# arguments (that counting was half of the run time); they must not allocate (the heap does not grow
+# inside them, see queue.py).
+FLAT = dict(JIT, _nrt=False)
 NEG_TOL2 = -2.0 * CONTACT_TOLERANCE  # as numpy evaluates `-2.0 * CONTACT_TOLERANCE * s2`, left first
 
 
@@ -91,6 +95,23 @@ def contact_time(drx, dry, drz, dvx, dvy, dvz, sigma):
     if disc >= 0.0 and c >= NEG_TOL2 * s2:
         return maximum0(c / (-b + math.sqrt(disc)))
     return math.inf
+
+
+@njit(**INLINE)
+def contact_time_lanes(drx, dry, drz, dvx, dvy, dvz, sigma):
+    """``contact_time`` without branches (selects instead), so that loops over pairs vectorise: the
+    same operations on the same values, so the same result bit for bit (sqrt of a negative discriminant
+    gives NaN, and that root is not selected)."""
+    b = dot_einsum(drx, dry, drz, dvx, dvy, dvz)
+    s2 = sigma * sigma
+    c = dot_einsum(drx, dry, drz, drx, dry, drz) - s2
+    cx = dry * dvz - drz * dvy
+    cy = drz * dvx - drx * dvz
+    cz = drx * dvy - dry * dvx
+    disc = dot_einsum(dvx, dvy, dvz, dvx, dvy, dvz) * s2 - dot_einsum(cx, cy, cz, cx, cy, cz)
+    root = maximum0(c / (-b + math.sqrt(disc)))
+    hit = (b < 0.0) & (disc >= 0.0) & (c >= NEG_TOL2 * s2)
+    return root if hit else math.inf
 
 
 @njit(**INLINE)

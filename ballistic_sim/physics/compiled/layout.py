@@ -1,12 +1,17 @@
 """Column layout of the compiled engine's state arrays (one module, so the others agree on it).
 
-Particle state is two 2-D arrays, one row per particle: ``F`` (float64) and ``I`` (int64). Few arrays
-rather than one per field because every numba call that takes an array argument pays reference
-counting: passing ~10 arrays per event instead of ~25 keeps that overhead below the physics.
+Particle state is two 2-D arrays, one row per particle: ``F`` (float64) and ``I`` (int64): a particle's
+fields share one or two cache lines, and calls pass few arrays. (The event loop and its helpers are
+compiled without NRT, kernels.FLAT, so passing arrays costs no reference counting.)
 """
 # F columns: anchor (time on the engine clock, position, velocity), radius, mass, landing time
 T0, PX, PY, PZ, VX, VY, VZ, RAD, MASS, TLAND = range(10)
 F_COLUMNS = 10
+F_FIELDS = F_COLUMNS  # the fields mirrored in FA
+# FA (all-pairs broad phase): the F columns of the airborne particles, one column per place in the
+# airborne list (contiguous per field, for vector loops), and two scratch rows: contact time, root
+HIT_T, HIT_TAU = F_FIELDS, F_FIELDS + 1
+FA_ROWS = F_FIELDS + 2
 # I columns: version (validates deposits and contacts), status, partner of the last collision (-1 if the
 # anchor is not a collision), crossing version, booked cell, bucket list links and slot, place in the
 # airborne list, a scratch mark, collisions so far
@@ -19,8 +24,10 @@ PF_SIZE = 10
 COLLISIONS_ON, CELLS, MAX_EVENTS, MASK = range(4)
 PI_SIZE = 4
 # counters (cnt)
+# (N_ROWS, N_LOG: collision rows and log entries written so far, so that the loop can pause and resume)
 PROCESSED, STALE, GUARDED, CROSSINGS, STALE_CROSSINGS, REBUILDS, N_AIR, PAIR_TESTS, DUPLICATES = range(9)
-N_COUNTERS = 9
+N_ROWS, N_LOG = 9, 10
+N_COUNTERS = 11
 # event kinds (crossings sort first at an instant, see loop.py) and particle status
 BURST, DEPOSIT, COLLISION, CROSSING = 0, 1, 2, -1
 PENDING, AIRBORNE, DEPOSITED = 0, 1, 2

@@ -19,56 +19,74 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from .cells import link, place, unlink
-from .kernels import JIT, advance, dot_blas, respond
+from .kernels import FLAT, advance, dot_blas, respond
 from .layout import (AIRBORNE, AIRPOS, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, CX,
-                     DEPOSIT, DEPOSITED, DONE, DUPLICATES, ELASTIC_BELOW, EMPTY, FRAME_T, G_, GROUND,
-                     GUARDED, MASK, MASS, MAX_EVENTS, N_AIR, NCOLL, ORIGIN, PARTNER, PROCESSED, PX, PY, PZ,
-                     RAD, REBUILDS, RESTITUTION, SLOT, STALE, STALE_CROSSINGS, STATUS, T0, THETA, VER, VX,
+                     DEPOSIT, DEPOSITED, DONE, DUPLICATES, ELASTIC_BELOW, EMPTY, F_FIELDS, FRAME_T, G_, GROUND,
+                     GUARDED, MASK, MASS, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, NCOLL, ORIGIN, PARTNER, PROCESSED, PX,
+                     PY, PZ, RAD, REBUILDS, RESTITUTION, SLOT, STALE, STALE_CROSSINGS, STATUS, T0, THETA, VER, VX,
                      VY, VZ)
 from .queue import pop, push
 from .schedule import schedule_crossing, schedule_deposit, test_changed, test_new_layer
 
-OK, STORM = 0, 1
+OK, STORM, OVERFLOW, ROOM = 0, 1, 2, 3
 ROW_COLUMNS = 29  # t_local, t, point(3), normal(3), u, energy, C_R, p_i, p_j, vb_i, vb_j, v_i, v_j (3 each)
 
 
 # -- airborne list and grid membership ------------------------------------------------------------
-@njit(**JIT)
+@njit(**FLAT)
 def air_add(i, I, air, cnt):
     air[cnt[N_AIR]] = i
     I[i, AIRPOS] = cnt[N_AIR]
     cnt[N_AIR] += 1
 
 
-@njit(**JIT)
-def air_remove(i, I, air, cnt):
+@njit(**FLAT)
+def air_remove(i, I, air, FA, cnt, pi):
     last = air[cnt[N_AIR] - 1]
-    air[I[i, AIRPOS]] = last
-    I[last, AIRPOS] = I[i, AIRPOS]
+    k = I[i, AIRPOS]
+    air[k] = last
+    I[last, AIRPOS] = k
+    if mirrored(pi):
+        for c in range(F_FIELDS):
+            FA[c, k] = FA[c, cnt[N_AIR] - 1]
     cnt[N_AIR] -= 1
 
 
-@njit(**JIT)
-def grid_enter(i, now, F, I, head, h, qsize, pf, pi):
+@njit(**FLAT)
+def mirrored(pi):
+    """All-pairs broad phase: airborne anchors are mirrored column-wise in FA (see schedule.test_all)."""
+    return pi[COLLISIONS_ON] != 0 and pi[CELLS] == 0
+
+
+@njit(**FLAT)
+def air_sync(i, F, I, FA, pi):
+    """Copy i's anchor into its column of the mirror, after it changed."""
+    if mirrored(pi):
+        k = I[i, AIRPOS]
+        for c in range(F_FIELDS):
+            FA[c, k] = F[i, c]
+
+
+@njit(**FLAT)
+def grid_enter(i, now, F, I, head, h, hk, qsize, pf, pi):
     """Book i (just anchored at ``now``) in its cell and schedule its first crossing."""
     place(i, now, F, I, pf)
     link(i, I, head, pi[MASK])
-    return schedule_crossing(i, now, F, I, h, qsize, pf)
+    schedule_crossing(i, now, F, I, h, hk, qsize, pf)
 
 
-@njit(**JIT)
+@njit(**FLAT)
 def grid_leave(i, I, head):
     unlink(i, I, head)
     I[i, CVER] += 1  # outdates i's pending crossing
 
 
 # -- handlers ---------------------------------------------------------------------------------------
-@njit(**JIT)
-def on_burst(b, t, members, mstart, F, I, head, air, cand, h, qsize, cnt, pf, pi):
+@njit(**FLAT)
+def on_burst(b, t, members, mstart, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi):
     lo, hi = mstart[b], mstart[b + 1]
     for k in range(lo, hi):
         i = members[k]
@@ -76,21 +94,21 @@ def on_burst(b, t, members, mstart, F, I, head, air, cand, h, qsize, cnt, pf, pi
         I[i, STATUS] = AIRBORNE
         air_add(i, I, air, cnt)
     for k in range(lo, hi):
-        h = schedule_deposit(members[k], F, I, h, qsize, pf)
+        schedule_deposit(members[k], F, I, h, hk, qsize, pf)
+        air_sync(members[k], F, I, FA, pi)
     if pi[COLLISIONS_ON]:
         if pi[CELLS]:
             for k in range(lo, hi):
-                h = grid_enter(members[k], t, F, I, head, h, qsize, pf, pi)
+                grid_enter(members[k], t, F, I, head, h, hk, qsize, pf, pi)
         for k in range(lo, hi):  # pairs within the burst once: mark as we go
             I[members[k], DONE] = 1
-            h = test_changed(members[k], t, False, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+            test_changed(members[k], t, False, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi)
         for k in range(lo, hi):
             I[members[k], DONE] = 0
-    return h
 
 
-@njit(**JIT)
-def on_deposit(i, t_ref, tau, F, I, head, air, cnt, land, pf, pi):
+@njit(**FLAT)
+def on_deposit(i, t_ref, tau, F, I, head, air, FA, cnt, land, pf, pi):
     x, y, _, vz = advance(F[i, PX], F[i, PY], F[i, PZ], F[i, VX], F[i, VY], F[i, VZ], tau, pf[G_])
     land[i, 0] = t_ref + tau  # engine clock
     land[i, 1] = (t_ref + tau) + pf[ORIGIN]
@@ -98,14 +116,14 @@ def on_deposit(i, t_ref, tau, F, I, head, air, cnt, land, pf, pi):
     land[i, 5], land[i, 6], land[i, 7] = F[i, VX], F[i, VY], vz
     I[i, STATUS] = DEPOSITED
     I[i, VER] += 1
-    air_remove(i, I, air, cnt)
+    air_remove(i, I, air, FA, cnt, pi)
     if pi[COLLISIONS_ON] and pi[CELLS]:
         grid_leave(i, I, head)
 
 
-@njit(**JIT)
-def resolve(i, j, t_ref, tau, F, row, pf):
-    """The contact's outcome into ``row`` (ROW_COLUMNS); False for a no-op (nothing written that counts)."""
+@njit(**FLAT)
+def resolve(i, j, t_ref, tau, F, rows, r, pf):
+    """The contact's outcome into ``rows[r]`` (ROW_COLUMNS); False for a no-op (nothing written that counts)."""
     g = pf[G_]
     xi, yi, zi, vzi = advance(F[i, PX], F[i, PY], F[i, PZ], F[i, VX], F[i, VY], F[i, VZ], (t_ref - F[i, T0]) + tau, g)
     xj, yj, zj, vzj = advance(F[j, PX], F[j, PY], F[j, PZ], F[j, VX], F[j, VY], F[j, VZ], (t_ref - F[j, T0]) + tau, g)
@@ -123,49 +141,50 @@ def resolve(i, j, t_ref, tau, F, row, pf):
               xi, yi, zi, xj, yj, zj, vxi, vyi, vzi, vxj, vyj, vzj,
               vxi - k1 * nx, vyi - k1 * ny, vzi - k1 * nz, vxj + k2 * nx, vyj + k2 * ny, vzj + k2 * nz)
     for k in range(ROW_COLUMNS):
-        row[k] = values[k]
+        rows[r, k] = values[k]
     return True
 
 
-@njit(**JIT)
-def on_collision(i, j, row, F, I, head, air, cand, h, qsize, cnt, pf, pi):
-    """Re-anchor the pair at the contact resolved into ``row`` and schedule what follows."""
-    t = row[0]
+@njit(**FLAT)
+def on_collision(i, j, rows, r, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi):
+    """Re-anchor the pair at the contact resolved into ``rows[r]`` and schedule what follows."""
+    t = rows[r, 0]
     for c, first in ((i, 11), (j, 14)):
         F[c, T0] = t
-        F[c, PX], F[c, PY], F[c, PZ] = row[first], row[first + 1], row[first + 2]
-        F[c, VX], F[c, VY], F[c, VZ] = row[first + 12], row[first + 13], row[first + 14]
+        F[c, PX], F[c, PY], F[c, PZ] = rows[r, first], rows[r, first + 1], rows[r, first + 2]
+        F[c, VX], F[c, VY], F[c, VZ] = rows[r, first + 12], rows[r, first + 13], rows[r, first + 14]
         I[c, VER] += 1
         I[c, NCOLL] += 1
     I[i, PARTNER], I[j, PARTNER] = j, i
-    if row[10] != pf[RESTITUTION]:
+    if rows[r, 10] != pf[RESTITUTION]:
         cnt[GUARDED] += 1
-    h = schedule_deposit(i, F, I, h, qsize, pf)
-    h = schedule_deposit(j, F, I, h, qsize, pf)
+    schedule_deposit(i, F, I, h, hk, qsize, pf)
+    schedule_deposit(j, F, I, h, hk, qsize, pf)
+    air_sync(i, F, I, FA, pi)
+    air_sync(j, F, I, FA, pi)
     if pi[CELLS]:
         grid_leave(i, I, head)
         grid_leave(j, I, head)
-        h = grid_enter(i, t, F, I, head, h, qsize, pf, pi)
-        h = grid_enter(j, t, F, I, head, h, qsize, pf, pi)
+        grid_enter(i, t, F, I, head, h, hk, qsize, pf, pi)
+        grid_enter(j, t, F, I, head, h, hk, qsize, pf, pi)
     I[i, DONE] = I[j, DONE] = 1  # the pair itself is not re-tested; each other pair once
-    h = test_changed(i, t, False, F, I, head, air, cand, h, qsize, cnt, pf, pi)
-    h = test_changed(j, t, False, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+    test_changed(i, t, False, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi)
+    test_changed(j, t, False, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi)
     I[i, DONE] = I[j, DONE] = 0
-    return h
 
 
-@njit(**JIT)
-def on_crossing(i, code, t, F, I, head, cand, h, qsize, cnt, pf, pi):
+@njit(**FLAT)
+def on_crossing(i, code, t, F, I, head, cand, h, hk, qsize, cnt, pf, pi):
     axis, direction = code >> 1, 1 if code & 1 else -1
     unlink(i, I, head)
     I[i, CX + axis] += direction
     link(i, I, head, pi[MASK])
-    h = test_new_layer(i, axis, direction, t, F, I, head, cand, h, qsize, cnt, pf, pi)
-    return schedule_crossing(i, t, F, I, h, qsize, pf)
+    test_new_layer(i, axis, direction, t, F, I, head, cand, h, hk, qsize, cnt, pf, pi)
+    schedule_crossing(i, t, F, I, h, hk, qsize, pf)
 
 
-@njit(**JIT)
-def rebuild(now, F, I, head, air, cand, h, qsize, cnt, pf, pi):
+@njit(**FLAT)
+def rebuild(now, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi):
     """New free-fall reference time T = now: re-book every airborne bomb and test all neighbours."""
     n = cnt[N_AIR]
     pf[FRAME_T] = now
@@ -176,35 +195,32 @@ def rebuild(now, F, I, head, air, cand, h, qsize, cnt, pf, pi):
         place(i, now, F, I, pf)
         link(i, I, head, pi[MASK])
         I[i, CVER] += 1
-        h = schedule_crossing(i, now, F, I, h, qsize, pf)
+        schedule_crossing(i, now, F, I, h, hk, qsize, pf)
     for k in range(n):  # adjacency changed arbitrarily: every neighbouring pair, once
-        h = test_changed(air[k], now, True, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+        test_changed(air[k], now, True, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi)
     cnt[REBUILDS] += 1
-    return h
-
-
-# -- growth of the outputs ---------------------------------------------------------------------------
-@njit(**JIT)
-def _grow(a):
-    out = np.empty((2 * a.shape[0],) + a.shape[1:], dtype=a.dtype)
-    out[: a.shape[0]] = a
-    return out
 
 
 # -- the loop -----------------------------------------------------------------------------------------
-@njit(**JIT)
-def run(F, I, head, air, cand, h, qsize, cnt, members, mstart, land, rows, pairs, log_kind, log_ref, pf, pi):
-    """Process every event. Returns ``(status, t_storm, h, rows, pairs, n_rows, log_kind, log_ref, n_log)``.
+@njit(**FLAT)
+def run(F, I, head, air, FA, cand, h, hk, qsize, cnt, members, mstart, land, rows, pairs, log_kind, log_ref, pf, pi,
+        dup):
+    """Process events until the queue is empty. Returns ``(status, t_storm)``; ROOM: the log or the
+    collision rows are full, or the heap 3/4 full (nothing of the next event done yet): the caller
+    enlarges them and calls again, the loop resumes where it stopped (its whole state is in the arrays).
 
     ``rows``/``pairs``: collision rows (ROW_COLUMNS floats; i < j); the log holds every processed event
-    in order: its kind and burst index / particle id / collision row.
+    in order: its kind and burst index / particle id / collision row; their fill counts are
+    ``cnt[N_ROWS]``, ``cnt[N_LOG]``. ``dup``: the last no-op contact (t, a, b, va, vb, t_ref, tau): an
+    identical row right after it is its duplicate.
     """
     cells = pi[COLLISIONS_ON] and pi[CELLS]
-    n_rows, n_log = 0, 0
-    # the last no-op contact (t, a, b, va, vb, t_ref, tau): an identical row after it is its duplicate
-    nt, na, nb, nva, nvb, nref, ntau = -1.0, -1, -1, -1, -1, -1.0, -1.0
     while qsize[0] > 0:
-        t, kind, a, b, va, vb, t_ref, tau = pop(h, qsize)
+        if qsize[1]:  # a push found the heap full: the engine runs again with a larger one
+            return OVERFLOW, 0.0
+        if cnt[N_LOG] == log_kind.shape[0] or cnt[N_ROWS] == rows.shape[0] or 4 * qsize[0] > 3 * hk.shape[0]:
+            return ROOM, 0.0
+        t, kind, a, b, va, vb, t_ref, tau = pop(h, hk, qsize)
         if kind == CROSSING:
             if I[a, CVER] != va or I[a, STATUS] != AIRBORNE:
                 cnt[STALE_CROSSINGS] += 1
@@ -217,42 +233,41 @@ def run(F, I, head, air, cand, h, qsize, cnt, members, mstart, land, rows, pairs
             if I[a, VER] != va or I[b, VER] != vb:
                 cnt[STALE] += 1
                 continue
-            if t == nt and a == na and b == nb and va == nva and vb == nvb and t_ref == nref and tau == ntau:
+            if (t == dup[0] and a == dup[1] and b == dup[2] and va == dup[3] and vb == dup[4] and t_ref == dup[5]
+                    and tau == dup[6]):
                 cnt[DUPLICATES] += 1
                 continue
         if cells and t - pf[FRAME_T] > pf[THETA]:
             if cnt[N_AIR] == 0:
                 pf[FRAME_T] = t
             else:
-                h = rebuild(t, F, I, head, air, cand, h, qsize, cnt, pf, pi)
-                h = push(h, qsize, t, kind, a, b, va, vb, t_ref, tau)
+                rebuild(t, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi)
+                push(h, hk, qsize, t, kind, a, b, va, vb, t_ref, tau)
                 continue
         if kind == CROSSING:
             cnt[CROSSINGS] += 1
-            h = on_crossing(a, b, t, F, I, head, cand, h, qsize, cnt, pf, pi)
+            on_crossing(a, b, t, F, I, head, cand, h, hk, qsize, cnt, pf, pi)
             continue
         cnt[PROCESSED] += 1
         if cnt[PROCESSED] > pi[MAX_EVENTS]:
-            return STORM, t, h, rows, pairs, n_rows, log_kind, log_ref, n_log
-        if n_log == log_kind.shape[0]:
-            log_kind, log_ref = _grow(log_kind), _grow(log_ref)
+            return STORM, t
         if kind == BURST:
-            h = on_burst(a, t, members, mstart, F, I, head, air, cand, h, qsize, cnt, pf, pi)
+            on_burst(a, t, members, mstart, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi)
             ref = a
         elif kind == DEPOSIT:
-            on_deposit(a, t_ref, tau, F, I, head, air, cnt, land, pf, pi)
+            on_deposit(a, t_ref, tau, F, I, head, air, FA, cnt, land, pf, pi)
             ref = a
         else:
-            if n_rows == rows.shape[0]:
-                rows, pairs = _grow(rows), _grow(pairs)
-            if not resolve(a, b, t_ref, tau, F, rows[n_rows], pf):
+            r = cnt[N_ROWS]
+            if not resolve(a, b, t_ref, tau, F, rows, r, pf):
                 cnt[PROCESSED] -= 1
-                nt, na, nb, nva, nvb, nref, ntau = t, a, b, va, vb, t_ref, tau
+                dup[0], dup[1], dup[2], dup[3], dup[4], dup[5], dup[6] = t, a, b, va, vb, t_ref, tau
                 continue
-            h = on_collision(a, b, rows[n_rows], F, I, head, air, cand, h, qsize, cnt, pf, pi)
-            pairs[n_rows, 0], pairs[n_rows, 1] = a, b
-            ref = n_rows
-            n_rows += 1
+            on_collision(a, b, rows, r, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi)
+            pairs[r, 0], pairs[r, 1] = a, b
+            ref = r
+            cnt[N_ROWS] = r + 1
+        n_log = cnt[N_LOG]
         log_kind[n_log], log_ref[n_log] = kind, ref
-        n_log += 1
-    return OK, 0.0, h, rows, pairs, n_rows, log_kind, log_ref, n_log
+        cnt[N_LOG] = n_log + 1
+    return OK, 0.0

@@ -1,9 +1,8 @@
 """Scheduling: deposits, cell crossings, and the contact tests of one changed particle.
 
-Broad phase and narrow phase are split: a broad phase gathers candidate partners into ``cand``
-(every airborne particle for ``"none"``, the particles booked in a block of cells for ``"cells"``), and
-``test_candidates`` computes the contact roots in one loop (written out, no calls with array
-arguments inside: their reference counting would cost more than the root).
+Broad phase and narrow phase: ``"cells"`` gathers the particles booked in a block of cells into
+``cand`` and ``test_candidates`` computes their contact roots in one loop; ``"none"`` tests every
+airborne particle with ``test_all``, a vectorised loop over a column-wise copy of their anchors.
 
 A pair's root is always computed at ``t_ref = max(t0_i, t0_j)``, the later anchor of the two: that is
 the instant at which the reference engine tests it (at the event of the later particle), so any broad
@@ -11,33 +10,34 @@ phase that tests the pair, at whatever time, gets the very same root, bit for bi
 """
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from .cells import bucket, next_crossing
-from .kernels import JIT, advance, contact_time, time_to_ground
-from .layout import (CELLS, COLLISION, CROSSING, CVER, CX, DEPOSIT, DONE, EMPTY, G_, GROUND, MASK,
+from .kernels import FLAT, advance, contact_time, contact_time_lanes, time_to_ground
+from .layout import (HIT_T, HIT_TAU, CELLS, COLLISION, CROSSING, CVER, CX, DEPOSIT, DONE, EMPTY, G_, GROUND, MASK,
                      N_AIR, NXT, PAIR_TESTS, PARTNER, PX, PY, PZ, RAD, T0, TLAND, VER, VX, VY, VZ)
 from .queue import push
 
 
-@njit(**JIT)
-def schedule_deposit(i, F, I, h, qsize, pf):
+@njit(**FLAT)
+def schedule_deposit(i, F, I, h, hk, qsize, pf):
     """Landing of particle i, just (re-)anchored."""
     tau = time_to_ground(F[i, PZ], F[i, VZ], pf[GROUND], pf[G_])
     F[i, TLAND] = F[i, T0] + tau
-    return push(h, qsize, F[i, T0] + tau, DEPOSIT, i, -1, I[i, VER], 0, F[i, T0], tau)
+    push(h, hk, qsize, F[i, T0] + tau, DEPOSIT, i, -1, I[i, VER], 0, F[i, T0], tau)
 
 
-@njit(**JIT)
-def schedule_crossing(i, now, F, I, h, qsize, pf):
+@njit(**FLAT)
+def schedule_crossing(i, now, F, I, h, hk, qsize, pf):
     t, axis, direction = next_crossing(i, now, F, I, pf)
     if t < F[i, TLAND]:
-        h = push(h, qsize, t, CROSSING, i, 2 * axis + (1 if direction > 0 else 0), I[i, CVER], 0, t, 0.0)
-    return h
+        push(h, hk, qsize, t, CROSSING, i, 2 * axis + (1 if direction > 0 else 0), I[i, CVER], 0, t, 0.0)
 
 
-@njit(**JIT)
-def test_candidates(c, n_cand, now, F, I, cand, h, qsize, cnt, pf):
+@njit(**FLAT)
+def test_candidates(c, n_cand, now, F, I, cand, h, hk, qsize, cnt, pf):
     """Schedule c's next contact with each candidate if it comes before both landings (and not before
     ``now``: a root found late, at a crossing, that lies in the past was scheduled when it was found
     first). A pair still anchored at its own mutual contact is never re-tested (phantom repeat)."""
@@ -59,23 +59,46 @@ def test_candidates(c, n_cand, now, F, I, cand, h, qsize, cnt, pf):
         t_hit = t_ref + tau
         if t_hit < min(F[c, TLAND], F[p, TLAND]) and t_hit >= now:
             a, b = (c, p) if c < p else (p, c)
-            h = push(h, qsize, t_hit, COLLISION, a, b, I[a, VER], I[b, VER], t_ref, tau)
-    return h
+            push(h, hk, qsize, t_hit, COLLISION, a, b, I[a, VER], I[b, VER], t_ref, tau)
 
 
-@njit(**JIT)
-def gather_airborne(I, air, cand, cnt):
-    """All-pairs broad phase: every airborne particle not marked DONE."""
-    n = 0
-    for k in range(cnt[N_AIR]):
+@njit(**FLAT)
+def test_all(c, now, F, I, air, FA, h, hk, qsize, cnt, pf):
+    """All-pairs broad phase: c (anchored at ``now``, the latest anchor of all) against every airborne
+    particle. Same roots and pushes as ``test_candidates`` over the non-DONE airborne list, bit for bit,
+    but computed in two passes: a branch-free loop over the column-wise mirror FA (contiguous, so LLVM
+    vectorises it; vector lanes round exactly as scalar code, no fast-math) writes each pair's contact
+    time, and a scalar pass pushes the few hits."""
+    g = pf[G_]
+    n = cnt[N_AIR]
+    t0c, xc, yc, zc = F[c, T0], F[c, PX], F[c, PY], F[c, PZ]
+    vxc, vyc, vzc, rc, tlc = F[c, VX], F[c, VY], F[c, VZ], F[c, RAD], F[c, TLAND]
+    for k in range(n):
+        t0p = FA[T0, k]
+        t_ref = max(t0c, t0p)  # = t0c
+        xp, yp, zp, vzp = FA[PX, k], FA[PY, k], FA[PZ, k], FA[VZ, k]
+        vxp, vyp = FA[VX, k], FA[VY, k]
+        ax, ay, az, avz = advance(xp, yp, zp, vxp, vyp, vzp, t_ref - t0p, g)
+        later = t0p < t_ref  # as test_candidates: advancing only a particle anchored before t_ref
+        xp, yp, zp, vzp = (ax if later else xp), (ay if later else yp), (az if later else zp), (avz if later else vzp)
+        tau = contact_time_lanes(xc - xp, yc - yp, zc - zp, vxc - vxp, vyc - vyp, vzc - vzp, rc + FA[RAD, k])
+        t_hit = t_ref + tau
+        ok = (t_hit < min(tlc, FA[TLAND, k])) & (t_hit >= now)
+        FA[HIT_T, k] = t_hit if ok else math.inf
+        FA[HIT_TAU, k] = tau
+    cnt[PAIR_TESTS] += n
+    for k in range(n):
+        t_hit = FA[HIT_T, k]
+        if t_hit == math.inf:
+            continue
         p = air[k]
-        if not I[p, DONE]:
-            cand[n] = p
-            n += 1
-    return n
+        if I[p, DONE] or (I[c, PARTNER] == p and I[p, PARTNER] == c):
+            continue
+        a, b = (c, p) if c < p else (p, c)
+        push(h, hk, qsize, t_hit, COLLISION, a, b, I[a, VER], I[b, VER], max(t0c, FA[T0, k]), FA[HIT_TAU, k])
 
 
-@njit(**JIT)
+@njit(**FLAT)
 def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mask):
     """Particles booked in the block of cells [lo, hi] (inclusive), other than c and not DONE;
     ``newer_only``: only larger ids than c (each pair once when every particle gathers)."""
@@ -93,19 +116,19 @@ def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mas
     return n
 
 
-@njit(**JIT)
-def test_changed(c, now, newer_only, F, I, head, air, cand, h, qsize, cnt, pf, pi):
+@njit(**FLAT)
+def test_changed(c, now, newer_only, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi):
     """Contacts of c (just anchored, or after a rebuild) with its possible partners."""
     if pi[CELLS]:
         x, y, z = I[c, CX], I[c, CX + 1], I[c, CX + 2]
         n = gather_block(c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, I, head, cand, pi[MASK])
+        test_candidates(c, n, now, F, I, cand, h, hk, qsize, cnt, pf)
     else:
-        n = gather_airborne(I, air, cand, cnt)
-    return test_candidates(c, n, now, F, I, cand, h, qsize, cnt, pf)
+        test_all(c, now, F, I, air, FA, h, hk, qsize, cnt, pf)
 
 
-@njit(**JIT)
-def test_new_layer(c, axis, direction, now, F, I, head, cand, h, qsize, cnt, pf, pi):
+@njit(**FLAT)
+def test_new_layer(c, axis, direction, now, F, I, head, cand, h, hk, qsize, cnt, pf, pi):
     """After c crossed into a new cell along ``axis``: the 9 cells that just became adjacent."""
     x, y, z = I[c, CX], I[c, CX + 1], I[c, CX + 2]
     lo0, hi0, lo1, hi1, lo2, hi2 = x - 1, x + 1, y - 1, y + 1, z - 1, z + 1
@@ -116,4 +139,4 @@ def test_new_layer(c, axis, direction, now, F, I, head, cand, h, qsize, cnt, pf,
     else:
         lo2 = hi2 = z + direction
     n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, I, head, cand, pi[MASK])
-    return test_candidates(c, n, now, F, I, cand, h, qsize, cnt, pf)
+    test_candidates(c, n, now, F, I, cand, h, hk, qsize, cnt, pf)
