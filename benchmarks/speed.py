@@ -430,11 +430,11 @@ def run(plan: Plan, out: Path, mode: str, seed: int = 1) -> dict:
     scaling, notes = bench_scaling(base, plan.per_burst, engines, seed, plan.repeat, plan.slow_s, plan.max_run_s)
     print("2. speed against error", flush=True)
     error_scene = apply_overrides(base, plan.error_scene_overrides) if plan.error_scene_overrides else base
-    study = bench_fixed_step(error_scene, seed, plan.dts, engines[:2], plan.repeat, plan.fixed_cap_s)
+    study = bench_fixed_step(error_scene, seed, plan.dts, engines, plan.repeat, plan.fixed_cap_s)
     study["scene_overrides"] = plan.error_scene_overrides
     print("3. ensemble", flush=True)
     single = {r["engine"]: r["wall_time_s"] for r in scaling if r["particles_per_burst"] == 20}
-    ensemble = bench_ensemble(base, engines[:2], plan.workers, single, plan.ensemble_budget_s, plan.ensemble_python)
+    ensemble = bench_ensemble(base, engines, plan.workers, single, plan.ensemble_budget_s, plan.ensemble_python)
     report = {"mode": mode, "seed": seed, "machine": machine_facts(engines), "scaling": scaling,
               "scaling_notes": notes, "speed_vs_error": study, "ensemble": ensemble,
               "notes": ["wall times are the engine's own summary['wall_time_s'] (fixed step: its own loop), "
