@@ -12,6 +12,7 @@ import os
 import tempfile
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
@@ -269,6 +270,10 @@ def main(args: list[str] | None = None) -> int:
                 pass
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # SIGTERM/SIGINT shut the context down while spin_once was waiting: a clean stop
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
