@@ -40,13 +40,18 @@ def simulate(scene: Scene, seed: int | None = None, collisions: bool | None = No
         if auditor is not None:
             auditor(event)
     wall = time.perf_counter() - start
-    deposits, collision_rows = recorder.deposits(), recorder.collisions()
+    return run_result(scene, seed, engine, recorder.deposits(), recorder.collisions(), wall, auditor)
+
+
+def run_result(scene: Scene, seed: int, engine, deposits: dict, collisions: dict, wall_time_s: float,
+               auditor: Audit | None) -> RunResult:
+    """Package one finished run (any engine with the Engine counters) with its summary and audit."""
     return RunResult(
         scene=scene,
         seed=seed,
         collisions_enabled=engine.config.collisions,
         deposits=deposits,
-        collisions=collision_rows,
-        summary=summarize(deposits, collision_rows, engine, wall, seed),
+        collisions=collisions,
+        summary=summarize(deposits, collisions, engine, wall_time_s, seed),
         audit=auditor.finish() if auditor is not None else None,
     )

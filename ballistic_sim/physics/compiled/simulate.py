@@ -7,10 +7,10 @@ import numpy as np
 
 from ..audit import Audit
 from ..engine import EngineConfig
-from ..records import Recorder, summarize
+from ..records import Recorder
 from ..sampling import sample
 from ..scene import Scene
-from ..simulate import RunResult
+from ..simulate import RunResult, run_result
 from .engine import CompiledEngine
 
 
@@ -56,12 +56,4 @@ def simulate_compiled(scene: Scene, seed: int | None = None, collisions: bool | 
             auditor(event)
     deposits, collision_rows = deposit_columns(engine), collision_columns(engine)
     wall = time.perf_counter() - start
-    return RunResult(
-        scene=scene,
-        seed=seed,
-        collisions_enabled=engine.config.collisions,
-        deposits=deposits,
-        collisions=collision_rows,
-        summary=summarize(deposits, collision_rows, engine, wall, seed),
-        audit=auditor.finish() if auditor is not None else None,
-    )
+    return run_result(scene, seed, engine, deposits, collision_rows, wall, auditor)
