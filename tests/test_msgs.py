@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from ros_probe import round_trip
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG_DIR = ROOT / "msg_defs" / "ballistic_sim_msgs"
@@ -129,32 +130,8 @@ def test_typed_fields_reject_wrong_values():
 
 
 def test_collision_is_published_and_received():
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # keep DDS on this machine
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
     sent = sample_collision()
-    received: list[Collision] = []
-    context = Context()  # own context: no global state shared with other tests
-    rclpy.init(context=context)
-    try:
-        node = rclpy.create_node("msgs_probe", context=context)
-        topic = f"msgs_probe_collisions_{os.getpid()}"
-        node.create_subscription(Collision, topic, received.append, 10)
-        publisher = node.create_publisher(Collision, topic, 10)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        # Publish until the subscription has matched and a message came through; bounded by count.
-        for _ in range(200):
-            publisher.publish(sent)
-            executor.spin_once(timeout_sec=0.05)
-            if received:
-                break
-        executor.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.shutdown(context=context)
+    received = round_trip(Collision, sent, "msgs_probe")
     assert received, "no Collision message arrived"
     assert received[0] == sent
 

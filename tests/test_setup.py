@@ -13,6 +13,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from ros_probe import round_trip
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent  # tests run with the .venv's python (make test)
@@ -24,34 +25,11 @@ def clean_env(home: Path) -> dict[str, str]:
     return {"PATH": "/usr/bin:/bin", "HOME": str(home), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
 
 
-def test_rclpy_publisher_and_subscriber_exchange_a_string(monkeypatch):
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
+def test_rclpy_publisher_and_subscriber_exchange_a_string():
     from std_msgs.msg import String
 
-    context = Context()  # own context: no global state shared with other tests
-    rclpy.init(context=context)
-    try:
-        node = rclpy.create_node("setup_probe", context=context)
-        received: list[str] = []
-        topic = f"setup_probe_{os.getpid()}"
-        node.create_subscription(String, topic, lambda msg: received.append(msg.data), 10)
-        publisher = node.create_publisher(String, topic, 10)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        # Publish until the subscription has matched and a message came through; bounded by count.
-        for _ in range(200):
-            publisher.publish(String(data="eruption"))
-            executor.spin_once(timeout_sec=0.05)
-            if received:
-                break
-        executor.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.shutdown(context=context)
-    assert received and received[0] == "eruption"
+    received = round_trip(String, String(data="eruption"), "setup_probe")
+    assert received and received[0].data == "eruption"
 
 
 def test_rclpy_initialises_with_nothing_sourced(tmp_path):
