@@ -502,7 +502,11 @@ def apply_overrides(scene: Scene, overrides: Sequence[str], source: str = "<scen
     return scene_from_dict(data, source)
 
 
+def scene_yaml(scene: Scene) -> str:
+    """The fully resolved scene as YAML text (``scene_from_dict(yaml.safe_load(text))`` gives it back)."""
+    return yaml.safe_dump(scene_to_dict(scene), sort_keys=False, default_flow_style=None)
+
+
 def dump_scene(scene: Scene, path: str | Path) -> None:
     """Write the fully resolved scene as YAML (loads back with ``load_scene`` to an equal Scene)."""
-    text = yaml.safe_dump(scene_to_dict(scene), sort_keys=False, default_flow_style=None)
-    Path(path).write_text(text, encoding="utf-8")
+    Path(path).write_text(scene_yaml(scene), encoding="utf-8")

@@ -1,7 +1,8 @@
 """`ros2 run ballistic_sim eruption`: the DES streamed as ROS 2 topics in simulated time.
 
-A thin shell: parameters in, messages out. The physics is the plain engine; `Timeline` merges its
-events with state ticks; this node only paces that stream against the wall clock and publishes it.
+A thin shell: parameters in, messages out. `EruptionStream` turns the engine's events and state ticks
+into messages (the offline recorder uses the same stream); this node only paces them against the wall
+clock and publishes them.
 """
 from __future__ import annotations
 
@@ -17,24 +18,16 @@ from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import SetBool, Trigger
-from visualization_msgs.msg import MarkerArray
 
-from ballistic_sim_msgs.msg import Burst, Collision, Deposit, EruptionStatus
+from ballistic_sim_msgs.msg import EruptionStatus
 
 from ..config_files import DEFAULT_SCENE, resolve_scene_path
-from ..physics.engine import BurstEvent, CollisionEvent, DepositEvent, Engine, EngineConfig
-from ..physics.sampling import sample
 from ..physics.scene import Scene, SceneError, apply_overrides, load_scene
-from ..physics.timeline import StateTick, Timeline
 from . import conversions as conv
+from . import topics
+from .stream import EruptionStream, StreamConfig
 
-EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
-STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CALLBACK_BUDGET_S = 0.02  # wall time per timer callback before yielding to services
 
 
@@ -120,13 +113,8 @@ class EruptionNode(Node):
             raise ParameterError(str(e)) from None
         self.settings = parse_settings({name: self.get_parameter(name).value for name in PARAMETERS})
         s = self.settings
-        self.pub_clock = self.create_publisher(Clock, "/clock", STREAM_QOS) if s.publish_clock else None
-        self.pub_particles = self.create_publisher(PointCloud2, "/eruption/particles", STREAM_QOS)
-        self.pub_markers = self.create_publisher(MarkerArray, "/eruption/markers", STREAM_QOS)
-        self.pub_bursts = self.create_publisher(Burst, "/eruption/bursts", EVENT_QOS)
-        self.pub_collisions = self.create_publisher(Collision, "/eruption/collisions", EVENT_QOS)
-        self.pub_deposits = self.create_publisher(Deposit, "/eruption/deposits", EVENT_QOS)
-        self.pub_status = self.create_publisher(EruptionStatus, "/eruption/status", STATUS_QOS)
+        self.pubs = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in topics.ERUPTION_TOPICS
+                     if t is not topics.CLOCK or s.publish_clock}
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.finished = False
@@ -142,22 +130,25 @@ class EruptionNode(Node):
     def _start(self, seed: int) -> None:
         s = self.settings
         self.seed = seed
-        self.initial = sample(s.scene, seed)
-        self.engine = Engine(self.initial, EngineConfig.from_scene(s.scene, s.collisions))
-        self.timeline = Timeline(self.engine, s.state_rate)
-        self.markers = conv.MarkerBook(self.initial, s.frame_id)
-        self._marker_every = max(1, round(s.state_rate / s.marker_rate))
-        self.counts = {"bursts": 0, "collisions": 0, "deposits": 0}
+        self.stream = EruptionStream(StreamConfig(
+            scene=s.scene, seed=seed, collisions=s.collisions, state_rate=s.state_rate,
+            marker_rate=s.marker_rate, frame_id=s.frame_id, publish_clock=s.publish_clock))
+        self.engine = self.stream.engine
+        self.initial = self.stream.initial
+        self.timeline = self.stream.timeline
+        self.counts = self.stream.counts
         self._wall_start = None  # set when the stream starts (after waiting for subscribers)
         self._sim_start = self.engine.origin
         self._paused_wall = 0.0
         self._pause_began = None
         self.finished = False
+        _, topic, msg = self.stream.scene_message()
+        self.pubs[topic.name].publish(msg)
 
     def _subscribers_ready(self) -> bool:
         need = self.settings.wait_for_subscribers
-        return need == 0 or min(p.get_subscription_count()
-                                for p in (self.pub_bursts, self.pub_collisions, self.pub_deposits)) >= need
+        return need == 0 or min(self.pubs[t.name].get_subscription_count()
+                                for t in (topics.BURSTS, topics.COLLISIONS, topics.DEPOSITS)) >= need
 
     def _sim_target(self, wall_now: float) -> float:
         rtf = self.settings.real_time_factor
@@ -175,33 +166,11 @@ class EruptionNode(Node):
             self._wall_start = wall_now
         target = self._sim_target(wall_now)
         deadline = wall_now + CALLBACK_BUDGET_S
-        while self.timeline.peek_time() <= target and time.monotonic() < deadline:
-            item = self.timeline.next()
-            if item is not None:
-                self._publish(item)
-        if self.timeline.done:
+        while self.stream.peek_time() <= target and time.monotonic() < deadline:
+            for _, topic, msg in self.stream.next():
+                self.pubs[topic.name].publish(msg)
+        if self.stream.done:
             self._finish()
-
-    def _publish(self, item) -> None:
-        s = self.settings
-        if self.pub_clock is not None:
-            self.pub_clock.publish(conv.clock(item.t))
-        if isinstance(item, StateTick):
-            self.pub_particles.publish(conv.point_cloud(item, self.initial, self.engine.n_collisions, s.frame_id))
-            if item.final or item.index % self._marker_every == 0:
-                self.pub_markers.publish(self.markers.tick(item, self.engine.n_collisions))
-            return
-        self.markers.on_event(item)
-        if isinstance(item, BurstEvent):
-            self.counts["bursts"] += 1
-            self.pub_bursts.publish(conv.burst_msg(item, self.initial, s.frame_id))
-        elif isinstance(item, CollisionEvent):
-            self.counts["collisions"] += 1
-            self.pub_collisions.publish(conv.collision_msg(item, s.frame_id))
-        elif isinstance(item, DepositEvent):
-            self.counts["deposits"] += 1
-            self.pub_deposits.publish(conv.deposit_msg(item, self.initial, int(self.engine.n_collisions[item.id]),
-                                                       s.frame_id))
 
     def _finish(self) -> None:
         self.finished = True
@@ -210,7 +179,7 @@ class EruptionNode(Node):
             f"eruption done: {self.counts['bursts']} bursts, {self.counts['collisions']} collisions, "
             f"{self.counts['deposits']} deposits, sim time {self.timeline.last_time:.3f} s")
         if self.settings.loop:
-            self.pub_markers.publish(conv.delete_all(self.timeline.last_time, self.settings.frame_id))
+            self.pubs[topics.MARKERS.name].publish(conv.delete_all(self.timeline.last_time, self.settings.frame_id))
             self._start(self.seed + 1)
 
     # -- status and services ----------------------------------------------------------------------------
@@ -224,7 +193,7 @@ class EruptionNode(Node):
     def _publish_status(self) -> None:
         s = self.settings
         airborne = len(self.engine.airborne_state(self.timeline.last_time)[0])
-        self.pub_status.publish(EruptionStatus(
+        self.pubs[topics.STATUS.name].publish(EruptionStatus(
             header=conv.header(self.timeline.last_time, s.frame_id), scene=s.scene.name, seed=self.seed,
             particles_total=len(self.initial), airborne=int(airborne), deposited=self.counts["deposits"],
             collisions=self.counts["collisions"], bursts_done=self.counts["bursts"],
@@ -233,7 +202,7 @@ class EruptionNode(Node):
             finished=self.finished, paused=self.paused))
 
     def _on_reset(self, request, response):
-        self.pub_markers.publish(conv.delete_all(self.timeline.last_time, self.settings.frame_id))
+        self.pubs[topics.MARKERS.name].publish(conv.delete_all(self.timeline.last_time, self.settings.frame_id))
         self._start(self.seed)
         response.success, response.message = True, f"restarted with seed {self.seed}"
         return response

@@ -1,0 +1,90 @@
+"""One eruption as the sequence of ROS messages it publishes: (sim time, topic, message).
+
+The eruption node paces this sequence against the wall clock and publishes it; the offline recorder
+serialises it straight into MCAP. Both therefore emit the same messages with the same stamps.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Iterator
+
+from std_msgs.msg import String
+
+from ..physics.engine import BurstEvent, CollisionEvent, DepositEvent, Engine, EngineConfig
+from ..physics.sampling import sample
+from ..physics.scene import Scene, scene_yaml
+from ..physics.timeline import StateTick, Timeline
+from . import conversions as conv
+from . import topics
+
+
+@dataclass(frozen=True)
+class StreamConfig:
+    scene: Scene
+    seed: int
+    collisions: bool = True
+    state_rate: float = 50.0
+    marker_rate: float = 10.0
+    frame_id: str = "vent"
+    publish_clock: bool = True
+
+    def resolved_scene(self) -> Scene:
+        """The scene exactly as run (seed and collision switch applied): what a recording stores."""
+        return replace(self.scene, seed=self.seed,
+                       collisions=replace(self.scene.collisions, enabled=self.collisions))
+
+
+class EruptionStream:
+    """Messages of one eruption, item by item. ``counts`` and ``engine`` describe the progress so far."""
+
+    def __init__(self, config: StreamConfig):
+        self.config = config
+        self.initial = sample(config.scene, config.seed)
+        self.engine = Engine(self.initial, EngineConfig.from_scene(config.scene, config.collisions))
+        self.timeline = Timeline(self.engine, config.state_rate)
+        self.markers = conv.MarkerBook(self.initial, config.frame_id)
+        self._marker_every = max(1, round(config.state_rate / config.marker_rate))
+        self.counts = {"bursts": 0, "collisions": 0, "deposits": 0}
+
+    @property
+    def done(self) -> bool:
+        return self.timeline.done
+
+    def peek_time(self) -> float:
+        return self.timeline.peek_time()
+
+    def scene_message(self) -> tuple[float, topics.Topic, String]:
+        """The resolved scene as YAML, latched at the start of the eruption."""
+        return self.engine.origin, topics.SCENE, String(data=scene_yaml(self.config.resolved_scene()))
+
+    def next(self) -> list[tuple[float, topics.Topic, object]]:
+        """The messages of the next timeline item ([] when the eruption is over)."""
+        item = self.timeline.next()
+        if item is None:
+            return []
+        c = self.config
+        out = [(item.t, topics.CLOCK, conv.clock(item.t))] if c.publish_clock else []
+        if isinstance(item, StateTick):
+            n_col = self.engine.n_collisions
+            out.append((item.t, topics.PARTICLES, conv.point_cloud(item, self.initial, n_col, c.frame_id)))
+            if item.final or item.index % self._marker_every == 0:
+                out.append((item.t, topics.MARKERS, self.markers.tick(item, n_col)))
+            return out
+        self.markers.on_event(item)
+        if isinstance(item, BurstEvent):
+            self.counts["bursts"] += 1
+            out.append((item.t, topics.BURSTS, conv.burst_msg(item, self.initial, c.frame_id)))
+        elif isinstance(item, CollisionEvent):
+            self.counts["collisions"] += 1
+            out.append((item.t, topics.COLLISIONS, conv.collision_msg(item, c.frame_id)))
+        elif isinstance(item, DepositEvent):
+            self.counts["deposits"] += 1
+            n = int(self.engine.n_collisions[item.id])
+            out.append((item.t, topics.DEPOSITS, conv.deposit_msg(item, self.initial, n, c.frame_id)))
+        return out
+
+    def messages(self) -> Iterator[tuple[float, topics.Topic, object]]:
+        """Everything, in publication order: the scene, then every item's messages."""
+        yield self.scene_message()
+        while not self.done:
+            yield from self.next()
