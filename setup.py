@@ -37,6 +37,7 @@ setup(
         "console_scripts": [
             "ballistic-sim = ballistic_sim.cli:main",
             "eruption = ballistic_sim.ros.eruption_node:main",
+            "record = ballistic_sim.ros.record_node:main",
         ],
     },
 )

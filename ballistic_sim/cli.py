@@ -22,13 +22,19 @@ class OneLineParser(argparse.ArgumentParser):
 def _simulate(args: argparse.Namespace) -> None:
     from .io.tables import write_json, write_table
     from .physics.records import COLLISION_COLUMNS, DEPOSIT_COLUMNS
-    from .physics.scene import dump_scene, load_scene
+    from .physics.scene import as_run, dump_scene, load_scene
     from .physics.simulate import simulate
 
     scene = load_scene(resolve_scene_path(args.scene), args.set or ())
+    if not (args.out or args.mcap or args.rrd):
+        raise CliError("nothing to write: give --out DIR, --mcap FILE and/or --rrd FILE")
+    collisions = False if args.no_collisions else None
+    if args.mcap or args.rrd:
+        _record(scene, args)
+    if not args.out:
+        return
     out = Path(args.out)
     _writable_dir(out)
-    collisions = False if args.no_collisions else None
     if args.engine == "python":
         result = simulate(scene, seed=args.seed, collisions=collisions, audit=args.audit)
     else:
@@ -42,19 +48,37 @@ def _simulate(args: argparse.Namespace) -> None:
     if result.audit is not None:
         summary["audit"] = result.audit
     write_json(summary, out / "summary.json")
-    dump_scene(_resolved(scene, result), out / "scene.yaml")
+    dump_scene(as_run(scene, result.seed, result.collisions_enabled), out / "scene.yaml")
     s = result.summary
     print(f"{scene.name}: {s['particles']} particles in {s['bursts']} bursts, {s['collisions']} collisions "
           f"({s['inter_burst_collisions']} inter-burst), p99 distance {s['distance_p99']:.1f} m, "
           f"{s['events']} events in {s['wall_time_s']:.3f} s -> {out}")
 
 
-def _resolved(scene, result):
-    """The scene exactly as run: the seed and collision switch actually used."""
-    from dataclasses import replace
+def _record(scene, args: argparse.Namespace) -> None:
+    """The eruption node's messages, written to MCAP without DDS (and converted to Rerun)."""
+    import tempfile
 
-    return replace(scene, seed=result.seed,
-                   collisions=replace(scene.collisions, enabled=result.collisions_enabled))
+    from .recording.offline import record_offline
+    from .ros.stream import StreamConfig
+
+    seed = scene.seed if args.seed is None else args.seed
+    config = StreamConfig(scene=scene, seed=seed, collisions=not args.no_collisions and scene.collisions.enabled,
+                          state_rate=args.state_rate, marker_rate=min(args.marker_rate, args.state_rate))
+    mcap = Path(args.mcap) if args.mcap else Path(tempfile.mkdtemp()) / "eruption.mcap"
+    result = record_offline(config, mcap, args.compression)
+    s = result.stats
+    if args.mcap:
+        print(f"{s.messages} messages ({s.bytes / 1e6:.1f} MB serialised, {mcap.stat().st_size / 1e6:.1f} MB on disk) "
+              f"in {result.wall_time_s:.2f} s -> {mcap}")
+    if args.rrd:
+        from .recording.rerun_export import export_rrd
+
+        export_rrd(mcap, args.rrd)
+        print(f"rerun recording -> {args.rrd}")
+    if not args.mcap:
+        mcap.unlink()
+        mcap.parent.rmdir()
 
 
 def _plot(args: argparse.Namespace) -> None:
@@ -84,6 +108,16 @@ def _seed(text: str) -> int:
     return value
 
 
+def _rate(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a rate in Hz, got {text!r}") from None
+    if not 0 < value <= 10_000:
+        raise argparse.ArgumentTypeError(f"expected 0 < Hz <= 10000, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="ballistic-sim",
@@ -100,7 +134,15 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
                      help="override one scene value, e.g. --set collisions.restitution=0.5 (repeatable)")
     sim.add_argument("--no-collisions", action="store_true", help="particles pass through each other")
-    sim.add_argument("--out", required=True, help="output folder (created if missing)")
+    sim.add_argument("--out", help="output folder for the tables and summary (created if missing)")
+    sim.add_argument("--mcap", metavar="FILE.mcap",
+                     help="also write the eruption node's messages to a rosbag2-compatible MCAP (no DDS)")
+    sim.add_argument("--rrd", metavar="FILE.rrd", help="also write a Rerun recording of the eruption")
+    sim.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
+    sim.add_argument("--state-rate", type=_rate, default=50.0, metavar="HZ",
+                     help="sim-time rate of particle states in the MCAP (the node's state_rate)")
+    sim.add_argument("--marker-rate", type=_rate, default=10.0, metavar="HZ",
+                     help="sim-time rate of markers in the MCAP (the node's marker_rate)")
     sim.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="table format")
     sim.add_argument("--engine", choices=("compiled", "python"), default="compiled",
                      help="compiled (numba; the first run on a machine compiles for ~40 s, then cached) or the "
@@ -116,6 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--compare", metavar="RUN_DIR", help="a second run drawn beside it (e.g. collisions off)")
     plot.add_argument("--out", help="where to write the PNGs (default: run_dir)")
     plot.set_defaults(run=_plot)
+
+    from .recording.commands import add_commands
+
+    add_commands(sub)
     return parser
 
 
@@ -127,10 +173,12 @@ def main(argv: list[str] | None = None) -> int:
     from .physics.audit import AuditError
     from .physics.engine import EventStormError
     from .physics.scene import SceneError
+    from .recording import RecordingError
 
     try:
         args.run(args)
-    except (CliError, SceneError, PlotError, TableError, EventStormError, AuditError, FileNotFoundError) as e:
+    except (CliError, SceneError, PlotError, TableError, EventStormError, AuditError, RecordingError,
+            FileNotFoundError) as e:
         message = str(e).strip().replace("\n", "; ")
         print(f"ballistic-sim {args.command}: error: {message}", file=sys.stderr)
         return 2

@@ -173,7 +173,7 @@ def test_clock_is_monotonic_and_ends_at_the_last_event(streamed):
 
 def test_markers_are_well_formed_and_nothing_leaks(streamed):
     scene, got, _ = streamed
-    live_bombs, deposit_points, flashes = {}, 0, 0
+    live_bombs, deposit_batches, deposit_points, flashes = {}, set(), 0, 0
     for array in got["markers"]:
         for m in array.markers:
             assert m.header.frame_id == "vent"
@@ -185,8 +185,10 @@ def test_markers_are_well_formed_and_nothing_leaks(streamed):
                 assert m.action == Marker.DELETE
                 live_bombs.pop(m.id, None)
             elif m.ns == "deposits":
-                assert m.id == 0 and len(m.points) >= deposit_points, "deposits are kept"
-                deposit_points = len(m.points)
+                assert m.type == Marker.SPHERE_LIST and m.id not in deposit_batches, "each batch is sent once"
+                assert m.lifetime.sec == m.lifetime.nanosec == 0, "deposits stay"
+                deposit_batches.add(m.id)
+                deposit_points += len(m.points)
             else:
                 assert m.ns == "collisions" and m.type == Marker.SPHERE
                 assert m.lifetime.sec > 0 or m.lifetime.nanosec > 0, "collision flashes must expire"

@@ -11,7 +11,7 @@ import copy
 import difflib
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -494,6 +494,11 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
                          "(name, seed, gravity, ...); an empty mapping {} gives the Table 2 scene")
     data = _apply_to_dict(data, overrides, source)
     return scene_from_dict(data, f"{source} (with overrides)" if overrides else source)
+
+
+def as_run(scene: Scene, seed: int, collisions: bool) -> Scene:
+    """The scene exactly as run: the seed and collision switch actually used (what outputs record)."""
+    return replace(scene, seed=seed, collisions=replace(scene.collisions, enabled=collisions))
 
 
 def apply_overrides(scene: Scene, overrides: Sequence[str], source: str = "<scene>") -> Scene:

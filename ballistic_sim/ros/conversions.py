@@ -139,7 +139,9 @@ class MarkerBook:
       geometric-mean diameter is the sphere size, within a factor 2**(1/4) of every member's), points
       coloured by collision count. A class that empties is DELETEd, so nothing outlives its bombs.
     - ns 'collisions': one short-lived sphere per collision (id = collision number, with a lifetime).
-    - ns 'deposits': one SPHERE_LIST (id 0) of every landed bomb, resent only when it grows.
+    - ns 'deposits': one SPHERE_LIST per tick at which bombs landed (id = batch number), holding only
+      those bombs; markers without lifetime stay, so the viewer shows them all while each is sent once
+      (resending the whole growing list made markers the largest part of a recording).
     One sphere message per bomb would cost ~20 us each in rclpy, far too slow at 50 Hz for 2000 bombs.
     A new eruption starts with `delete_all()` and a new book.
     """
@@ -156,8 +158,7 @@ class MarkerBook:
         self._shown: set[int] = set()
         self._landed: list[DepositEvent] = []
         self._flashes: list[CollisionEvent] = []
-        self._deposit_points: list[Point] = []
-        self._deposit_colours: list[ColorRGBA] = []
+        self._deposit_batches = 0
         self._collision_count = 0
 
     def on_event(self, event) -> None:
@@ -192,12 +193,11 @@ class MarkerBook:
             markers.append(gone)
         self._shown = present
         if self._landed:
-            for e in self._landed:
-                self._deposit_points.append(_point(e.position))
-                self._deposit_colours.append(COLOURS[min(int(n_collisions[e.id]), 4)])
-            m = self._marker(t, "deposits", 0, Marker.SPHERE_LIST, 0.5)
-            m.points, m.colors = list(self._deposit_points), list(self._deposit_colours)
+            m = self._marker(t, "deposits", self._deposit_batches, Marker.SPHERE_LIST, 0.5)
+            m.points = [_point(e.position) for e in self._landed]
+            m.colors = [COLOURS[min(int(n_collisions[e.id]), 4)] for e in self._landed]
             markers.append(m)
+            self._deposit_batches += 1
         for e in self._flashes:
             d = self.initial.diameter
             m = self._marker(t, "collisions", self._collision_count, Marker.SPHERE, 2.0 * (d[e.i] + d[e.j]),

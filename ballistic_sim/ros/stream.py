@@ -5,14 +5,14 @@ serialises it straight into MCAP. Both therefore emit the same messages with the
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Iterator
 
 from std_msgs.msg import String
 
 from ..physics.engine import BurstEvent, CollisionEvent, DepositEvent, Engine, EngineConfig
 from ..physics.sampling import sample
-from ..physics.scene import Scene, scene_yaml
+from ..physics.scene import Scene, as_run, scene_yaml
 from ..physics.timeline import StateTick, Timeline
 from . import conversions as conv
 from . import topics
@@ -30,8 +30,7 @@ class StreamConfig:
 
     def resolved_scene(self) -> Scene:
         """The scene exactly as run (seed and collision switch applied): what a recording stores."""
-        return replace(self.scene, seed=self.seed,
-                       collisions=replace(self.scene.collisions, enabled=self.collisions))
+        return as_run(self.scene, self.seed, self.collisions)
 
 
 class EruptionStream:

@@ -48,3 +48,16 @@ STATUS = Topic("/eruption/status", EruptionStatus, LATCHED_QOS, deterministic=Fa
 
 ERUPTION_TOPICS = (CLOCK, SCENE, PARTICLES, MARKERS, BURSTS, COLLISIONS, DEPOSITS, STATUS)
 BY_NAME = {t.name: t for t in ERUPTION_TOPICS}
+
+
+def message_class(type_name: str) -> type:
+    """'sensor_msgs/msg/Image' -> the Python message class (its package must be installed)."""
+    import importlib
+
+    parts = type_name.split("/")
+    if len(parts) != 3 or parts[1] != "msg":
+        raise ValueError(f"not a ROS 2 message type name: {type_name!r}")
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
+    except (ImportError, AttributeError):
+        raise ValueError(f"message type {type_name} is not installed here") from None

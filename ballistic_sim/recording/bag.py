@@ -1,0 +1,157 @@
+"""Write MCAP files as rosbag2 (Jazzy) writes them.
+
+Profile `ros2`; one `ros2msg` schema per message type holding the complete definition text; `cdr`
+channels with `offered_qos_profiles` (rosbag2 metadata version 9) and `topic_type_hash`; chunked,
+indexed, with Statistics and summary offsets; zstd by default. On close a `rosbag2` metadata record
+(what `ros2 bag info` reads) and a `ballistic_sim` record (the resolved scene and seed) are written.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from .. import __version__
+from . import RecordingError
+from .msgdefs import DefinitionNotFound, full_text
+from .qos import offered_qos_yaml, profile_dict
+
+COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+ROSBAG2_METADATA_VERSION = 9
+
+
+@dataclass
+class _Channel:
+    id: int
+    topic: str
+    type_name: str
+    qos: list
+    count: int = 0
+
+
+@dataclass
+class BagStats:
+    messages: int = 0
+    bytes: int = 0
+    start_ns: int | None = None
+    end_ns: int | None = None
+    per_topic: dict = field(default_factory=dict)
+    out_of_order: int = 0  # messages whose log time is earlier than one already written
+
+
+class BagWriter:
+    """``with BagWriter(path) as bag: bag.add_topic(...); bag.write(topic, t_ns, data)``."""
+
+    def __init__(self, path: str | os.PathLike, compression: str = "zstd", chunk_size: int = 1 << 20):
+        if compression not in COMPRESSIONS:
+            raise RecordingError(f"unknown compression {compression!r}: choose one of {', '.join(COMPRESSIONS)}")
+        self.path = Path(path)
+        if self.path.is_dir():
+            raise RecordingError(f"cannot write {self.path}: it is a directory")
+        try:
+            self._file = open(self.path, "wb")
+        except OSError as e:
+            raise RecordingError(f"cannot write {self.path}: {e.strerror}") from None
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=COMPRESSIONS[compression])
+        self.compression = compression
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, _Channel] = {}
+        self.stats = BagStats()
+        self._closed = False
+        self._guard(lambda: self._writer.start(profile="ros2", library=f"ballistic_sim {__version__}"))
+
+    def _guard(self, action):
+        try:
+            return action()
+        except OSError as e:
+            self._abort()
+            why = "the disk is full" if e.errno == 28 else (e.strerror or str(e))
+            raise RecordingError(f"writing {self.path} failed: {why}") from None
+
+    def add_topic(self, topic: str, type_name: str, qos_profiles: list) -> None:
+        if topic in self._channels:
+            return
+        if type_name not in self._schemas:
+            try:
+                text = full_text(type_name)
+            except DefinitionNotFound as e:
+                raise RecordingError(f"topic {topic}: {e}") from None
+            self._schemas[type_name] = self._guard(lambda: self._writer.register_schema(
+                name=type_name, encoding="ros2msg", data=text.encode()))
+        metadata = {"offered_qos_profiles": offered_qos_yaml(qos_profiles), "topic_type_hash": ""}
+        cid = self._guard(lambda: self._writer.register_channel(
+            topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name], metadata=metadata))
+        self._channels[topic] = _Channel(cid, topic, type_name, list(qos_profiles))
+
+    def has_topic(self, topic: str) -> bool:
+        return topic in self._channels
+
+    def write(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
+        ch = self._channels[topic]
+        s = self.stats
+        if s.end_ns is not None and log_time_ns < s.end_ns:
+            s.out_of_order += 1
+        self._guard(lambda: self._writer.add_message(
+            channel_id=ch.id, log_time=log_time_ns, data=data,
+            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns, sequence=ch.count))
+        ch.count += 1
+        s.messages += 1
+        s.bytes += len(data)
+        s.start_ns = log_time_ns if s.start_ns is None else min(s.start_ns, log_time_ns)
+        s.end_ns = log_time_ns if s.end_ns is None else max(s.end_ns, log_time_ns)
+
+    def add_metadata(self, name: str, data: dict) -> None:
+        """A named MCAP metadata record (string values), written now: a truncated file still has it."""
+        record = {k: str(v) for k, v in data.items()}
+        self._guard(lambda: self._writer.add_metadata(name, record))
+
+    def _rosbag2_metadata(self) -> str:
+        s = self.stats
+        start = s.start_ns or 0
+        topics = [{"topic_metadata": {"name": c.topic, "type": c.type_name, "serialization_format": "cdr",
+                                      "offered_qos_profiles": [profile_dict(p) for p in c.qos],
+                                      "type_description_hash": ""},
+                   "message_count": c.count} for c in self._channels.values()]
+        duration = (s.end_ns - start) if s.end_ns is not None else 0
+        info = {
+            "version": ROSBAG2_METADATA_VERSION, "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration}, "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": s.messages, "topics_with_message_count": topics,
+            "compression_format": "", "compression_mode": "", "relative_file_paths": [self.path.name],
+            "files": [{"path": self.path.name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": s.messages}],
+            "custom_data": {}, "ros_distro": "jazzy",
+        }
+        return yaml.safe_dump(info, sort_keys=False)
+
+    def close(self) -> BagStats:
+        """Write the summary (indexes, statistics, metadata) and close; safe to call twice."""
+        if self._closed:
+            return self.stats
+        for c in self._channels.values():
+            self.stats.per_topic[c.topic] = c.count
+
+        def finish():
+            self._writer.add_metadata("rosbag2", {"serialized_metadata": self._rosbag2_metadata()})
+            self._writer.finish()
+            self._file.close()
+        self._guard(finish)
+        self._closed = True
+        return self.stats
+
+    def _abort(self) -> None:
+        self._closed = True
+        try:
+            self._file.close()
+        except OSError:
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False

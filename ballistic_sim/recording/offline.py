@@ -1,0 +1,48 @@
+"""An eruption written straight to MCAP, without DDS: the eruption node's messages, serialised.
+
+Log and publish times are the messages' sim-time stamps (what the recorder writes for the same run),
+so the file replays on /clock time exactly like a recording made through ROS.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from rclpy.serialization import serialize_message
+
+from ..ros import topics
+from ..ros.conversions import to_time
+from ..ros.stream import EruptionStream, StreamConfig
+from .bag import BagStats, BagWriter
+
+
+def stamp_ns(t: float) -> int:
+    stamp = to_time(t)
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def recording_metadata(config: StreamConfig, scene_yaml: str, source: str) -> dict:
+    """What `ballistic-sim info` shows about the run; the same keys from the node's recorder."""
+    return {"scene_name": config.scene.name, "seed": config.seed, "collisions": config.collisions,
+            "state_rate_hz": config.state_rate, "scene_yaml": scene_yaml, "source": source}
+
+
+@dataclass
+class OfflineResult:
+    stats: BagStats
+    wall_time_s: float
+    counts: dict
+
+
+def record_offline(config: StreamConfig, path, compression: str = "zstd") -> OfflineResult:
+    start = time.perf_counter()
+    stream = EruptionStream(config)
+    published = [t for t in topics.ERUPTION_TOPICS if t.deterministic and (t is not topics.CLOCK or config.publish_clock)]
+    with BagWriter(path, compression) as bag:
+        for topic in published:
+            bag.add_topic(topic.name, topic.type_name, [topic.qos])
+        for t, topic, msg in stream.messages():
+            if topic is topics.SCENE:
+                bag.add_metadata("ballistic_sim", recording_metadata(config, msg.data, "offline"))
+            bag.write(topic.name, stamp_ns(t), serialize_message(msg))
+    return OfflineResult(stats=bag.stats, wall_time_s=time.perf_counter() - start, counts=dict(stream.counts))

@@ -1,0 +1,196 @@
+"""`ros2 run ballistic_sim record`: subscribe to the eruption topics and write a rosbag2-style MCAP.
+
+Messages are taken serialised (no decoding) and filed under their own sim-time stamps, so the file
+equals the offline `ballistic-sim simulate --mcap` one message for message. A short reorder window
+puts messages that arrive on different topics back into time order before they are written.
+Ctrl-C / SIGTERM / --stop-when-finished: everything received is written and the file is closed with
+its index and summary.
+"""
+from __future__ import annotations
+
+import argparse
+import heapq
+import itertools
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import rclpy
+import yaml
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.utilities import remove_ros_args
+
+from ballistic_sim_msgs.msg import EruptionStatus
+from std_msgs.msg import String
+
+from ..recording import RecordingError
+from ..recording.bag import COMPRESSIONS, BagWriter
+from ..recording.cdr import stamp_ns
+from . import topics
+
+
+def _request_qos(topic: topics.Topic) -> QoSProfile:
+    """Lossless as far as the publisher allows: reliable, keep everything, latched where offered."""
+    durability = topic.qos.durability if topic.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL \
+        else DurabilityPolicy.VOLATILE
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+
+
+class RecorderNode(Node):
+    def __init__(self, bag: BagWriter, selected: list[topics.Topic], window_s: float, stop_when_finished: bool):
+        super().__init__("recorder")
+        self.bag = bag
+        self.window_s = window_s
+        self.stop_when_finished = stop_when_finished
+        self.done = False
+        self.received = {t.name: 0 for t in selected}
+        self._pending: list = []  # heap of (log_ns, arrival, topic, data, wall)
+        self._unstamped: list = []  # waiting for the first stamp (latched messages at start-up)
+        self._latest_ns: int | None = None
+        self._seq = itertools.count()
+        self._final_status: EruptionStatus | None = None
+        self._quiet_since = time.monotonic()
+        self._topics = {t.name: t for t in selected}
+        for t in selected:
+            self.create_subscription(t.type, t.name, self._callback(t), _request_qos(t), raw=True)
+        self.create_timer(0.05, self._flush_ready)
+
+    def _callback(self, topic: topics.Topic):
+        def on_message(data: bytes) -> None:
+            now = time.monotonic()
+            self._quiet_since = now
+            self.received[topic.name] += 1
+            if not self.bag.has_topic(topic.name):
+                offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic.name)] or [topic.qos]
+                self.bag.add_topic(topic.name, topic.type_name, offered)
+            if topic is topics.SCENE:
+                self._on_scene(deserialize_message(data, String).data)
+            elif topic is topics.STATUS:
+                status = deserialize_message(data, EruptionStatus)
+                if status.finished:
+                    self._final_status = status
+            t = stamp_ns(topic.type_name, data)
+            if t is None:
+                t = self._latest_ns
+            if t is None:
+                self._unstamped.append((topic.name, data, now))
+                return
+            self._latest_ns = t if self._latest_ns is None else max(self._latest_ns, t)
+            for name, held, wall in self._unstamped:
+                heapq.heappush(self._pending, (t, next(self._seq), name, held, wall))
+            self._unstamped.clear()
+            heapq.heappush(self._pending, (t, next(self._seq), topic.name, data, now))
+        return on_message
+
+    def _on_scene(self, text: str) -> None:
+        try:
+            scene = yaml.safe_load(text)
+            info = {"scene_name": scene.get("name", ""), "seed": scene.get("seed", ""),
+                    "collisions": scene.get("collisions", {}).get("enabled", "")}
+        except (yaml.YAMLError, AttributeError):
+            info = {}
+        self.bag.add_metadata("ballistic_sim", {**info, "scene_yaml": text, "source": "recorder"})
+
+    def _flush_ready(self, everything: bool = False) -> None:
+        horizon = time.monotonic() - self.window_s
+        while self._pending and (everything or self._pending[0][4] <= horizon):
+            log_ns, _, name, data, _ = heapq.heappop(self._pending)
+            self.bag.write(name, log_ns, data)
+        if self.stop_when_finished and self._final_status is not None and self._all_events_in():
+            if time.monotonic() - self._quiet_since > self.window_s:
+                self.done = True
+
+    def _all_events_in(self) -> bool:
+        s, got = self._final_status, self.received
+        want = {topics.BURSTS.name: s.bursts_done, topics.COLLISIONS.name: s.collisions,
+                topics.DEPOSITS.name: s.deposited}
+        return all(got.get(name, n) >= n for name, n in want.items())
+
+    def finish(self) -> None:
+        for name, data, _ in self._unstamped:
+            self._pending.append((self._latest_ns or 0, next(self._seq), name, data, 0.0))
+        self._unstamped.clear()
+        heapq.heapify(self._pending)
+        self._flush_ready(everything=True)
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="record", description=__doc__.split("\n")[0])
+    p.add_argument("-o", "--output", default=None,
+                   help="MCAP file to write (default: eruption_YYYYmmdd-HHMMSS.mcap here)")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC", default=None,
+                   help=f"topics to record (default: all of {', '.join(t.name for t in topics.ERUPTION_TOPICS)})")
+    p.add_argument("--compression", choices=sorted(COMPRESSIONS), default="zstd", help="chunk compression")
+    p.add_argument("--rrd", default=None, metavar="FILE.rrd", help="also convert the recording to a Rerun file")
+    p.add_argument("--stop-when-finished", action="store_true",
+                   help="stop once the eruption node reports the end and every event has arrived")
+    p.add_argument("--reorder-window", type=float, default=0.5, metavar="S",
+                   help="wall seconds a message may wait for earlier-stamped ones on other topics")
+    args = p.parse_args(argv)
+    if args.topics:
+        unknown = [name for name in args.topics if name not in topics.BY_NAME]
+        if unknown:
+            p.error(f"unknown topic(s) {', '.join(unknown)}: choose from "
+                    f"{', '.join(t.name for t in topics.ERUPTION_TOPICS)}")
+    if not args.reorder_window >= 0:
+        p.error("--reorder-window must be >= 0")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv if argv is None else argv
+    args = parse_args(remove_ros_args(argv)[1:])
+    output = Path(args.output or time.strftime("eruption_%Y%m%d-%H%M%S.mcap"))
+    selected = [topics.BY_NAME[n] for n in args.topics] if args.topics else list(topics.ERUPTION_TOPICS)
+    try:
+        bag = BagWriter(output, args.compression)
+    except RecordingError as e:
+        print(f"record: error: {e}", file=sys.stderr)
+        return 2
+    if not any(os.environ.get(k) for k in ("ROS_LOG_DIR", "ROS_HOME", "HOME")):
+        os.environ["ROS_LOG_DIR"] = tempfile.gettempdir()
+    rclpy.init(args=argv)
+    node = RecorderNode(bag, selected, args.reorder_window, args.stop_when_finished)
+    node.get_logger().info(f"recording {len(selected)} topics to {output}")
+    status = 0
+    try:
+        while rclpy.ok() and not node.done:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+    except RecordingError as e:
+        print(f"record: error: {e}", file=sys.stderr)
+        status = 1
+    finally:
+        try:
+            node.finish()
+            stats = bag.close()
+            print(f"record: wrote {stats.messages} messages to {output} "
+                  f"({', '.join(f'{k} {v}' for k, v in stats.per_topic.items())})", file=sys.stderr)
+        except RecordingError as e:
+            print(f"record: error: {e}", file=sys.stderr)
+            status = 1
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if status == 0 and args.rrd:
+        from ..recording.rerun_export import export_rrd
+
+        try:
+            export_rrd(output, args.rrd)
+        except RecordingError as e:
+            print(f"record: error: {e}", file=sys.stderr)
+            return 1
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,109 @@
+"""`ballistic-sim replay FILE.mcap`: republish a recording on its topics, with /clock, as
+`ros2 bag play --clock` would (there is no rosbag2 here).
+
+Messages go out serialised, exactly as recorded, paced by their log times (scaled by --rate), with the
+QoS their publishers offered. A damaged file is replayed as far as it can be recovered.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from ..recording import RecordingError
+from ..recording.qos import parse_offered_qos
+from ..recording.reader import Recording
+from . import topics
+from .conversions import to_time
+
+DEFAULT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+WAIT_TIMEOUT_S = 60.0
+
+
+def _clock_bytes(log_ns: int) -> bytes:
+    return serialize_message(Clock(clock=to_time(log_ns * 1e-9)))
+
+
+class Published(dict):
+    """Messages published per topic; ``problem`` says why a damaged file was replayed only in part."""
+    problem: str | None = None
+
+
+def replay(path, rate: float = 1.0, loop: bool = False, selected: list[str] | None = None,
+           clock: bool = True, wait_for_subscribers: int = 0, log=print) -> Published:
+    """Publish the recording; returns messages published per topic. Raises RecordingError."""
+    if not rate > 0:
+        raise RecordingError(f"--rate must be > 0, got {rate}")
+    recording = Recording(path)
+    if recording.problem:
+        log(f"replay: warning: {path}: {recording.problem}; replaying the {recording.message_count} "
+            f"messages recovered")
+    names = list(recording.topics) if selected is None else selected
+    missing = [n for n in names if n not in recording.topics]
+    if missing:
+        raise RecordingError(f"{path} has no topic(s) {', '.join(missing)}; it has {', '.join(recording.topics)}")
+    if not any(os.environ.get(k) for k in ("ROS_LOG_DIR", "ROS_HOME", "HOME")):
+        os.environ["ROS_LOG_DIR"] = tempfile.gettempdir()
+    rclpy.init()
+    node = rclpy.create_node("replay")
+    published = Published({n: 0 for n in names})
+    published.problem = recording.problem
+    try:
+        pubs = {}
+        for name in names:
+            info = recording.topics[name]
+            try:
+                cls = topics.message_class(info.type_name)
+            except ValueError as e:
+                raise RecordingError(f"topic {name}: {e}") from None
+            offered = parse_offered_qos(info.metadata.get("offered_qos_profiles", ""))
+            pubs[name] = node.create_publisher(cls, name, offered[0] if offered else DEFAULT_QOS)
+        own_clock = clock and topics.CLOCK.name not in pubs
+        clock_pub = node.create_publisher(Clock, topics.CLOCK.name, topics.CLOCK.qos) if own_clock else None
+        deadline = time.monotonic() + WAIT_TIMEOUT_S
+        while wait_for_subscribers and min(p.get_subscription_count() for p in pubs.values()) < wait_for_subscribers:
+            if time.monotonic() > deadline:
+                raise RecordingError(f"no {wait_for_subscribers} subscriber(s) on every replayed topic "
+                                     f"after {WAIT_TIMEOUT_S:.0f} s")
+            rclpy.spin_once(node, timeout_sec=0.05)
+        while True:
+            wall0, t0, last_clock = time.monotonic(), None, None
+            for m in recording.messages(names):
+                t0 = m.log_time if t0 is None else t0
+                wait = wall0 + (m.log_time - t0) * 1e-9 / rate - time.monotonic()
+                if wait > 0:
+                    time.sleep(wait)
+                if not rclpy.ok():
+                    return published
+                if clock_pub is not None and m.log_time != last_clock:
+                    clock_pub.publish(_clock_bytes(m.log_time))
+                    last_clock = m.log_time
+                pubs[m.topic].publish(m.data)
+                published[m.topic] += 1
+            if not loop:
+                break
+        end = time.monotonic() + 10.0
+        for pub in pubs.values():
+            while rclpy.ok() and time.monotonic() < end and not pub.wait_for_all_acked(Duration(seconds=0.1)):
+                pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+    except RecordingError as e:  # a chunk found damaged while replaying an indexed file
+        published.problem = str(e)
+    finally:
+        recording.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return published

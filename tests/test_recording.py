@@ -1,0 +1,295 @@
+"""Offline MCAP recordings: the file is what rosbag2 writes, reads back with independent readers
+(rosbags, mcap-ros2-support) to what was published, and damaged files give clear errors."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("ballistic_sim_msgs.msg")
+
+from mcap.reader import make_reader  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
+
+from ballistic_sim.physics.scene import apply_overrides, default_scene, scene_from_dict  # noqa: E402
+from ballistic_sim.physics.simulate import simulate  # noqa: E402
+from ballistic_sim.recording import RecordingError  # noqa: E402
+from ballistic_sim.recording.bag import BagWriter  # noqa: E402
+from ballistic_sim.recording.cdr import stamp_ns  # noqa: E402
+from ballistic_sim.recording.msgdefs import SEPARATOR, full_text  # noqa: E402
+from ballistic_sim.recording.offline import record_offline  # noqa: E402
+from ballistic_sim.recording.qos import parse_offered_qos  # noqa: E402
+from ballistic_sim.recording.reader import Recording  # noqa: E402
+from ballistic_sim.ros import topics  # noqa: E402
+from ballistic_sim.ros.stream import EruptionStream, StreamConfig  # noqa: E402
+
+CLI = [str(Path(sys.prefix) / "bin" / "ballistic-sim")]
+SCENE = apply_overrides(default_scene(), ["name=recording-test", "bursts.last_burst_time=1.5", "seed=11"])
+CONFIG = StreamConfig(scene=SCENE, seed=SCENE.seed, state_rate=20.0, marker_rate=5.0)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mcap") / "eruption.mcap"
+    result = record_offline(CONFIG, path)
+    published = list(EruptionStream(CONFIG).messages())  # what the node publishes, message by message
+    return path, result, published
+
+
+def test_message_definitions_are_complete_rosbag2_texts():
+    text = full_text("sensor_msgs/msg/PointCloud2")
+    sections = text.split("\n" + SEPARATOR + "\n")
+    assert len(SEPARATOR) == 80
+    names = [s.splitlines()[0] for s in sections[1:]]
+    assert sorted(names) == ["MSG: builtin_interfaces/Time", "MSG: sensor_msgs/PointField", "MSG: std_msgs/Header"]
+    assert "uint8[] data" in sections[0]
+    # every dependency once, also when two fields share a type
+    names = [line for line in full_text("visualization_msgs/msg/MarkerArray").splitlines() if line.startswith("MSG: ")]
+    assert len(names) == len(set(names)) and "MSG: geometry_msgs/Point" in names
+    assert "MSG: std_msgs/Header" in full_text("ballistic_sim_msgs/msg/Deposit")
+
+
+def test_the_file_is_what_rosbag2_writes(recorded):
+    path, result, published = recorded
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        header = reader.get_header()
+        summary = reader.get_summary()
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert header.profile == "ros2"
+    assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+    for schema in summary.schemas.values():
+        assert schema.data.decode() == full_text(schema.name)
+    channels = {c.topic: c for c in summary.channels.values()}
+    assert set(channels) == {t.name for t in topics.ERUPTION_TOPICS if t.deterministic}
+    for topic, ch in channels.items():
+        assert ch.message_encoding == "cdr"
+        profiles = yaml.safe_load(ch.metadata["offered_qos_profiles"])
+        want = topics.BY_NAME[topic].qos
+        assert profiles[0]["reliability"] == "reliable" and profiles[0]["history"] in ("keep_last", "keep_all")
+        assert profiles[0]["durability"] == ("transient_local" if want is topics.LATCHED_QOS else "volatile")
+        assert set(profiles[0]["deadline"]) == {"sec", "nsec"}
+        assert parse_offered_qos(ch.metadata["offered_qos_profiles"])[0].reliability == want.reliability
+    # chunked, compressed, indexed, with statistics
+    assert summary.chunk_indexes and all(c.compression == "zstd" for c in summary.chunk_indexes)
+    assert all(c.message_index_offsets for c in summary.chunk_indexes)
+    assert summary.statistics.message_count == len(published) == result.stats.messages
+    # what `ros2 bag info` reads: rosbag2 metadata version 9 with per-topic counts
+    bag = yaml.safe_load(metadata["rosbag2"]["serialized_metadata"])
+    assert bag["version"] == 9 and bag["storage_identifier"] == "mcap" and bag["ros_distro"] == "jazzy"
+    assert bag["message_count"] == len(published)
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in bag["topics_with_message_count"]}
+    assert counts == {name: sum(1 for _, t, _ in published if t.name == name) for name in channels}
+    # the resolved scene and seed
+    ours = metadata["ballistic_sim"]
+    assert ours["seed"] == str(SCENE.seed) and ours["scene_name"] == SCENE.name
+    assert scene_from_dict(yaml.safe_load(ours["scene_yaml"])) == CONFIG.resolved_scene()
+
+
+def test_log_times_are_the_stamps_and_never_decrease(recorded):
+    path, _, published = recorded
+    with Recording(path) as rec:
+        messages = list(rec.messages())
+    log_times = [m.log_time for m in messages]
+    assert log_times == sorted(log_times)
+    assert [(m.topic, m.log_time) for m in messages] == [
+        (topic.name, round(t * 1e9)) for t, topic, _ in sorted(published, key=lambda p: p[0])]
+    for m in messages:
+        stamp = stamp_ns(m.type_name, m.data)
+        assert stamp is None or stamp == m.log_time
+
+
+def test_every_message_reads_back_with_rosbags_and_mcap_ros2(recorded):
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+
+    path, _, published = recorded
+    expected = [(topic.name, msg) for _, topic, msg in published]
+    by_rosbags = []
+    with AnyReader([path]) as reader:
+        for connection, timestamp, raw in reader.messages():
+            by_rosbags.append((connection.topic, reader.deserialize(raw, connection.msgtype)))
+    by_mcap = []
+    with open(path, "rb") as f:
+        for _, channel, _, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                log_time_order=True):
+            by_mcap.append((channel.topic, decoded))
+    assert len(by_rosbags) == len(by_mcap) == len(expected)
+    key = sorted(range(len(expected)), key=lambda k: (expected[k][0], k))
+    for decoded in (by_rosbags, by_mcap):
+        got = {}
+        for topic, msg in decoded:
+            got.setdefault(topic, []).append(msg)
+        want = {}
+        for topic, msg in expected:
+            want.setdefault(topic, []).append(msg)
+        assert {k: len(v) for k, v in got.items()} == {k: len(v) for k, v in want.items()}
+        for a, b in zip(got[topics.DEPOSITS.name], want[topics.DEPOSITS.name]):
+            assert (a.id, a.position.x, a.position.y, a.impact_energy, a.header.stamp.nanosec) == (
+                b.id, b.position.x, b.position.y, b.impact_energy, b.header.stamp.nanosec)
+        for a, b in zip(got[topics.COLLISIONS.name], want[topics.COLLISIONS.name]):
+            assert (a.i, a.j, a.velocity_after_i.z, a.energy_lost) == (b.i, b.j, b.velocity_after_i.z, b.energy_lost)
+        for a, b in zip(got[topics.PARTICLES.name], want[topics.PARTICLES.name]):
+            assert bytes(a.data) == bytes(b.data) and a.width == b.width
+        for a, b in zip(got[topics.MARKERS.name], want[topics.MARKERS.name]):
+            assert [(m.ns, m.id, m.action, len(m.points)) for m in a.markers] == [
+                (m.ns, m.id, m.action, len(m.points)) for m in b.markers]
+    assert len(key) == len(expected)
+
+
+def test_the_recording_holds_the_engine_results(recorded):
+    path, _, _ = recorded
+    offline = simulate(SCENE)
+    with Recording(path) as rec:
+        deposits = [deserialize_message(m.data, topics.DEPOSITS.type) for m in rec.messages([topics.DEPOSITS.name])]
+    by_id = {d.id: d for d in deposits}
+    assert sorted(by_id) == sorted(offline.deposits["id"].tolist())
+    for k, i in enumerate(offline.deposits["id"]):
+        assert by_id[int(i)].position.x == offline.deposits["x"][k]
+        assert by_id[int(i)].n_collisions == offline.deposits["n_collisions"][k]
+
+
+def test_simulate_mcap_and_info_cli(tmp_path):
+    out = tmp_path / "run.mcap"
+    r = subprocess.run(CLI + ["simulate", "--set", "bursts.last_burst_time=1.0", "--set", "name=cli-test",
+                              "--seed", "5", "--mcap", str(out), "--compression", "lz4"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    info = subprocess.run(CLI + ["info", str(out)], capture_output=True, text=True, timeout=60)
+    assert info.returncode == 0, info.stderr
+    assert "cli-test, seed 5, collisions on" in info.stdout and "/eruption/deposits" in info.stdout
+    data = json.loads(subprocess.run(CLI + ["info", str(out), "--json"], capture_output=True, text=True,
+                                     timeout=60).stdout)
+    assert data["intact"] and data["seed"] == 5 and data["scene"] == "cli-test"
+    counts = {t["name"]: t["count"] for t in data["topics"]}
+    with Recording(out) as rec:
+        assert counts == {name: t.count for name, t in rec.topics.items()}
+        assert data["end_s"] == pytest.approx(rec.end_ns * 1e-9)
+    assert counts["/eruption/deposits"] == counts["/eruption/deposits"] > 0
+
+
+def _run(args):
+    """The CLI in this process (each subprocess would pay ~2 s of imports)."""
+    import contextlib
+    import io
+    from types import SimpleNamespace
+
+    from ballistic_sim.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(args)
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
+
+
+def test_truncated_file_recovers_what_it_can_and_says_so(recorded, tmp_path):
+    path, _, _ = recorded
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    with Recording(cut) as rec:
+        assert not rec.intact and "truncated" in rec.problem
+        recovered = list(rec.messages())
+        assert recovered and rec.metadata["ballistic_sim"]["seed"] == str(SCENE.seed)  # written up front
+    with Recording(path) as whole:
+        assert len(recovered) < whole.message_count
+        full = [(m.topic, m.log_time) for m in whole.messages()]
+    assert set((m.topic, m.log_time) for m in recovered) <= set(full)
+    r = _run(["info", str(cut)])
+    assert r.returncode == 2 and "damaged" in r.stderr and "Traceback" not in r.stderr
+    assert "recording-test" in r.stdout  # the recovered part is still described
+    r = _run(["rerun", str(cut), "-o", str(tmp_path / "cut.rrd")])
+    assert r.returncode == 0 and "warning" in r.stderr
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"", "not an MCAP file"),
+    (b"PK\x03\x04 this is a zip file", "not an MCAP file"),
+])
+def test_not_an_mcap_file(tmp_path, content, message):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(content)
+    for command in (["info", str(bad)], ["rerun", str(bad), "-o", str(tmp_path / "x.rrd")], ["replay", str(bad)]):
+        r = _run(command)
+        assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, (command, r.stderr)
+
+
+def test_corrupt_chunk_in_the_middle(recorded, tmp_path):
+    path, _, _ = recorded
+    data = bytearray(path.read_bytes())
+    with open(path, "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    victim = chunks[len(chunks) // 2]
+    start = victim.chunk_start_offset + 60
+    data[start:start + 200] = bytes(200)  # zeroes inside a compressed chunk
+    bad = tmp_path / "corrupt.mcap"
+    bad.write_bytes(bytes(data))
+    with Recording(bad) as rec:
+        with pytest.raises(RecordingError, match="damaged"):
+            list(rec.messages())
+    r = _run(["rerun", str(bad), "-o", str(tmp_path / "c.rrd")])
+    assert r.returncode == 2 and "damaged" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_unwritable_or_full_outputs_fail_clearly(tmp_path):
+    with pytest.raises(RecordingError, match="cannot write"):
+        BagWriter(tmp_path / "missing" / "x.mcap")
+    with pytest.raises(RecordingError, match="directory"):
+        BagWriter(tmp_path)
+    with pytest.raises(RecordingError, match="unknown compression"):
+        BagWriter(tmp_path / "x.mcap", compression="gzip")
+    if Path("/dev/full").exists():
+        r = _run(["simulate", "--set", "bursts.last_burst_time=1.0", "--mcap", "/dev/full"])
+        assert r.returncode == 2 and "disk is full" in r.stderr and "Traceback" not in r.stderr
+    r = _run(["simulate", "--mcap", str(tmp_path / "nope" / "x.mcap")])
+    assert r.returncode == 2 and "cannot write" in r.stderr
+    r = _run(["simulate"])
+    assert r.returncode == 2 and "nothing to write" in r.stderr
+
+
+def test_rerun_file_has_the_entities_and_counts(recorded, tmp_path):
+    import rerun.chunk as rrc
+
+    path, result, published = recorded
+    out = tmp_path / "eruption.rrd"
+    r = _run(["rerun", str(path), "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    verify = subprocess.run([str(Path(sys.prefix) / "bin" / "rerun"), "rrd", "verify", str(out)],
+                            capture_output=True, text=True, timeout=120)
+    assert verify.returncode == 0, verify.stderr + verify.stdout
+    reader = rrc.RrdReader(out)
+    assert reader.blueprints(), "a default blueprint is saved with the recording"
+    rows: dict[str, int] = {}
+    for chunk in reader.store().stream():
+        name = str(chunk.entity_path)
+        rows[name] = rows.get(name, 0) + chunk.num_rows
+    n_ticks = sum(1 for _, t, _ in published if t is topics.PARTICLES)
+    assert rows["/world/bombs"] == n_ticks == rows["/stats/airborne"]
+    assert rows["/world/collisions"] == result.counts["collisions"] == rows["/log/collisions"]
+    assert rows["/stats/deposits"] == result.counts["deposits"]
+    trajectories = [k for k in rows if k.startswith("/world/trajectories/")]
+    assert len(trajectories) == result.counts["deposits"]
+    assert "/world/deposits" in rows and "/world/vent" in rows
+
+
+def test_bombs_in_rerun_match_the_point_clouds(recorded, tmp_path):
+    import rerun.chunk as rrc
+
+    path, _, published = recorded
+    out = tmp_path / "e.rrd"
+    assert _run(["rerun", str(path), "-o", str(out)]).returncode == 0
+    total = 0
+    for chunk in rrc.RrdReader(out).store().stream():
+        if str(chunk.entity_path) == "/world/bombs":
+            batch = chunk.to_record_batch()
+            for name in batch.schema.names:
+                if name.endswith("positions"):
+                    total += sum(len(v) for v in batch.column(name).to_pylist() if v)
+    clouds = [msg for _, t, msg in published if t is topics.PARTICLES]
+    assert total == sum(m.width for m in clouds)
+    assert np.isfinite(total)
