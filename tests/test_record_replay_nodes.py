@@ -1,0 +1,197 @@
+"""The recorder and replay over DDS: `record` beside the `eruption` node writes the same messages with
+the same stamps as the offline path and loses none at full speed; signals leave a valid file;
+`ballistic-sim replay` republishes a recording with /clock."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(40 + os.getpid() % 50))
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("ballistic_sim_msgs.msg")
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+
+from ballistic_sim.physics.scene import apply_overrides, default_scene, dump_scene  # noqa: E402
+from ballistic_sim.recording.offline import record_offline  # noqa: E402
+from ballistic_sim.recording.reader import Recording  # noqa: E402
+from ballistic_sim.ros import topics  # noqa: E402
+from ballistic_sim.ros.conversions import to_seconds  # noqa: E402
+from ballistic_sim.ros.stream import StreamConfig  # noqa: E402
+
+VENV = Path(sys.prefix)
+STATE_RATE = 50.0
+# a quarter of the Table 2 eruption: ~500 bombs, enough traffic to lose messages if the recorder could
+SCENE = apply_overrides(default_scene(), ["name=record-test", "bursts.last_burst_time=5.0", "seed=3"])
+
+
+def executable(name: str) -> str:
+    from ament_index_python.packages import get_package_prefix
+
+    os.environ.setdefault("AMENT_PREFIX_PATH", str(VENV))
+    return str(Path(get_package_prefix("ballistic_sim")) / "lib" / "ballistic_sim" / name)
+
+
+@pytest.fixture(scope="module")
+def scene_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("scene") / "scene.yaml"
+    dump_scene(SCENE, path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def offline(tmp_path_factory):
+    path = tmp_path_factory.mktemp("offline") / "offline.mcap"
+    record_offline(StreamConfig(scene=SCENE, seed=SCENE.seed, state_rate=STATE_RATE), path)
+    return path
+
+
+def decoded(path) -> dict:
+    """topic -> [(log time, message)] for the deterministic topics, decoded (payload padding aside)."""
+    out = defaultdict(list)
+    with Recording(path) as rec:
+        assert rec.intact, rec.problem
+        log_times = []
+        for m in rec.messages():
+            log_times.append(m.log_time)
+            topic = topics.BY_NAME[m.topic]
+            if topic.deterministic:
+                out[m.topic].append((m.log_time, deserialize_message(m.data, topic.type)))
+    assert log_times == sorted(log_times), "log times never decrease"
+    return out
+
+
+def eruption(scene_file, rtf: float, wait: int = 1) -> subprocess.Popen:
+    return subprocess.Popen(
+        [executable("eruption"), "--ros-args", "-p", f"scene:={scene_file}", "-p", f"real_time_factor:={rtf}",
+         "-p", f"state_rate:={STATE_RATE}", "-p", f"wait_for_subscribers:={wait}"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL)
+
+
+def recorder(args) -> subprocess.Popen:
+    return subprocess.Popen([executable("record"), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, stdin=subprocess.DEVNULL)
+
+
+@pytest.fixture(scope="module")
+def recorded(scene_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("recorded") / "recorded.mcap"
+    rec = recorder(["-o", str(out), "--stop-when-finished"])
+    node = eruption(scene_file, rtf=0.0)  # as fast as it goes: the recorder must keep up
+    try:
+        node_out = node.communicate(timeout=120)[0]
+        rec_out = rec.communicate(timeout=60)[0]
+    finally:
+        for p in (node, rec):
+            if p.poll() is None:
+                p.kill()
+    assert node.returncode == 0, node_out
+    assert rec.returncode == 0, rec_out
+    return out, rec_out
+
+
+def test_recorder_writes_what_the_offline_path_writes(recorded, offline):
+    path, _ = recorded
+    got, want = decoded(path), decoded(offline)
+    assert set(got) == set(want)
+    for topic in want:
+        assert len(got[topic]) == len(want[topic]), f"{topic}: {len(want[topic]) - len(got[topic])} lost"
+        assert [t for t, _ in got[topic]] == [t for t, _ in want[topic]], f"{topic}: log times differ"
+        assert [m for _, m in got[topic]] == [m for _, m in want[topic]], f"{topic}: messages differ"
+
+
+def test_recorder_file_has_scene_status_and_qos(recorded):
+    path, output = recorded
+    with Recording(path) as rec:
+        meta = rec.metadata["ballistic_sim"]
+        assert meta["source"] == "recorder" and meta["seed"] == str(SCENE.seed)
+        assert "rosbag2" in rec.metadata
+        assert rec.topics[topics.STATUS.name].count >= 1
+        qos = rec.topics[topics.DEPOSITS.name].metadata["offered_qos_profiles"]
+        assert "reliable" in qos  # the offer discovered from the eruption node
+    assert "wrote" in output
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_leaves_a_valid_indexed_file(scene_file, offline, tmp_path, sig):
+    out = tmp_path / "stopped.mcap"
+    rec = recorder(["-o", str(out)])
+    node = eruption(scene_file, rtf=1.0)  # 7 s of sim time in real time: stopped half way
+    try:
+        time.sleep(4.0)
+        rec.send_signal(sig)
+        rec_out = rec.communicate(timeout=30)[0]
+    finally:
+        for p in (node, rec):
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert rec.returncode == 0, rec_out
+    got, want = decoded(out), decoded(offline)  # decoded() asserts the file is intact
+    deposits = got[topics.DEPOSITS.name]
+    assert 0 < len(got[topics.PARTICLES.name]) < len(want[topics.PARTICLES.name])
+    n = len(deposits)
+    assert deposits == want[topics.DEPOSITS.name][:n], "what was received is there, in order"
+
+
+def test_recorder_refuses_bad_arguments(tmp_path):
+    r = subprocess.run([executable("record"), "-o", str(tmp_path / "no" / "x.mcap")], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and "cannot write" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run([executable("record"), "--topics", "/nope"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "unknown topic" in r.stderr
+
+
+def test_replay_republishes_with_clock(offline):
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("replay_observer", context=context)
+    got = defaultdict(list)
+    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(topics.DEPOSITS.type, topics.DEPOSITS.name, got["deposits"].append, keep_all)
+    node.create_subscription(topics.COLLISIONS.type, topics.COLLISIONS.name, got["collisions"].append, keep_all)
+    node.create_subscription(Clock, "/clock", got["clock"].append, keep_all)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    with Recording(offline) as rec:
+        want = {"deposits": rec.topics[topics.DEPOSITS.name].count,
+                "collisions": rec.topics[topics.COLLISIONS.name].count}
+        span = (rec.end_ns - rec.start_ns) * 1e-9
+    rate = 10.0
+    started = time.monotonic()
+    proc = subprocess.Popen([str(VENV / "bin" / "ballistic-sim"), "replay", str(offline), "--rate", str(rate),
+                             "--topics", topics.DEPOSITS.name, topics.COLLISIONS.name, "--wait-for-subscribers", "1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+            if proc.poll() is not None and all(len(got[k]) >= n for k, n in want.items()):
+                break  # the replay waits for acknowledgements before it exits: nothing is still on the way
+        output = proc.communicate(timeout=30)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    elapsed = time.monotonic() - started
+    assert proc.returncode == 0, output
+    assert len(got["deposits"]) == want["deposits"] and len(got["collisions"]) == want["collisions"]
+    clock = [to_seconds(c.clock) for c in got["clock"]]
+    assert clock and clock == sorted(clock)
+    stamps = [to_seconds(d.header.stamp) for d in got["deposits"]]
+    assert stamps == sorted(stamps) and clock[-1] == pytest.approx(max(stamps + [to_seconds(c.header.stamp) for c in
+                                                                                got["collisions"]]))
+    assert elapsed > 0.8 * span / rate, "paced by the log times"
