@@ -293,3 +293,18 @@ def test_bombs_in_rerun_match_the_point_clouds(recorded, tmp_path):
     clouds = [msg for _, t, msg in published if t is topics.PARTICLES]
     assert total == sum(m.width for m in clouds)
     assert np.isfinite(total)
+
+
+def test_rerun_opens_the_mcap_itself(recorded, tmp_path):
+    """What `rerun FILE.mcap` does: Rerun's own MCAP loader checks and converts the file."""
+    rerun = str(Path(sys.prefix) / "bin" / "rerun")
+    path, _, _ = recorded
+    check = subprocess.run([rerun, "mcap", "check", str(path)], capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0, check.stdout + check.stderr
+    assert "PROBLEM" not in check.stdout
+    out = tmp_path / "native.rrd"
+    convert = subprocess.run([rerun, "mcap", "convert", str(path), "-o", str(out)], capture_output=True, text=True,
+                             timeout=120)
+    assert convert.returncode == 0, convert.stderr
+    verify = subprocess.run([rerun, "rrd", "verify", str(out)], capture_output=True, text=True, timeout=120)
+    assert verify.returncode == 0, verify.stdout + verify.stderr
