@@ -116,6 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--compare", metavar="RUN_DIR", help="a second run drawn beside it (e.g. collisions off)")
     plot.add_argument("--out", help="where to write the PNGs (default: run_dir)")
     plot.set_defaults(run=_plot)
+
+    from .ensemble.cli import add_parsers as add_ensemble_parsers  # `ensemble` and `sweep`
+
+    add_ensemble_parsers(sub)
     return parser
 
 

@@ -1,0 +1,252 @@
+"""The `ensemble` and `sweep` subcommands; ``add_parsers(subparsers)`` registers both."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from .hazard import DEFAULT_THRESHOLDS
+
+DEFAULT_WORKERS = max(1, min(os.cpu_count() or 1, 8))
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _thresholds(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated energies in J, got {text!r}") from None
+    if not all(math.isfinite(v) and v >= 0 for v in values) or list(values) != sorted(set(values)):
+        raise argparse.ArgumentTypeError(f"expected distinct increasing non-negative energies in J, got {text!r}")
+    return values
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    from ..config_files import DEFAULT_SCENE
+
+    p.add_argument("scene", nargs="?", default=str(DEFAULT_SCENE),
+                   help="scene YAML (a path or a name in config/); default: the paper's Table 2 scene")
+    p.add_argument("--runs", type=_positive_int, required=True, help="eruptions (per swept value, for sweep)")
+    p.add_argument("--workers", type=_positive_int, default=DEFAULT_WORKERS,
+                   help=f"worker processes of the embedded local Dask cluster (default {DEFAULT_WORKERS}, "
+                        "the CPU count up to 8); ignored with --scheduler")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786 (its workers must import ballistic_sim)")
+    p.add_argument("--connect-timeout", type=_positive_float, default=10.0, metavar="S",
+                   help="seconds to wait for --scheduler (default 10)")
+    p.add_argument("--seed", type=_non_negative_int, help="root seed; run i uses SeedSequence(root).spawn()[i] "
+                                                          "(default: the scene's seed)")
+    p.add_argument("--set", action="append", metavar="KEY.PATH=VALUE", help="override a scene value (repeatable)")
+    p.add_argument("--batch-size", type=_positive_int, help="runs per Dask task (default: about runs / (8 x workers), "
+                                                            "at most 50)")
+    p.add_argument("--retries", type=_non_negative_int, default=2, help="retries of a failed batch (default 2)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--out", required=True, help="output folder (created if missing)")
+
+
+def add_parsers(sub) -> None:
+    ens = sub.add_parser("ensemble", help="N eruptions on Dask; hazard maps and distance exceedance, "
+                                          "collisions on and off, as NetCDF and PNG")
+    _common(ens)
+    ens.add_argument("--extent", type=_positive_float, default=2000.0, metavar="M",
+                     help="the grid covers [-M, M] x [-M, M] around the vent (default 2000 m)")
+    ens.add_argument("--cell", type=_positive_float, default=20.0, metavar="M", help="grid cell side (default 20 m)")
+    ens.add_argument("--thresholds", type=_thresholds, default=DEFAULT_THRESHOLDS, metavar="J1,J2,...",
+                     help="impact kinetic-energy thresholds in J (default 60,200,1000,1e5,1e6)")
+    ens.set_defaults(run=_ensemble)
+
+    sw = sub.add_parser("sweep", help="vary one scene value; distance percentiles and collision counts "
+                                      "(the paper's Figs 5-9) as JSON, CSV and PNG")
+    _common(sw)
+    sw.add_argument("--param", required=True, metavar="KEY=V1,V2,...",
+                    help="a scene key (e.g. collisions.restitution) or an alias: N (total bombs), interval, "
+                         "diameter, C_R")
+    sw.add_argument("--keep-last-burst-time", action="store_true",
+                    help="sweeping the burst interval: keep T_l (fewer bursts) instead of holding N fixed")
+    sw.add_argument("--scatter-runs", type=_non_negative_int, default=10,
+                    help="runs merged in the Fig. 9 scatter (default 10, as in the paper)")
+    sw.add_argument("--logx", action="store_true", help="logarithmic parameter axis")
+    sw.set_defaults(run=_sweep)
+
+
+# -- shared ----------------------------------------------------------------------------------------------
+def _prepare(args):
+    from ..cli import CliError, _writable_dir
+    from ..config_files import resolve_scene_path
+    from ..physics.scene import load_scene
+
+    scene = load_scene(resolve_scene_path(args.scene), args.set or ())
+    if scene.is_explicit:
+        raise CliError("ensembles need a sampled scene (bursts and distributions), not an explicit particle list")
+    out = Path(args.out)
+    _writable_dir(out)
+    probe = out / f".write-test-{os.getpid()}"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise CliError(f"cannot write into output folder {out}: {e.strerror}") from None
+    root = scene.seed if args.seed is None else args.seed
+    return scene, out, root
+
+
+def _client(args):
+    from .runner import dask_client
+
+    return dask_client(workers=args.workers, scheduler=args.scheduler, connect_timeout=args.connect_timeout)
+
+
+def _errors():
+    from .hazard import HazardError
+    from .runner import EnsembleError
+
+    return (EnsembleError, HazardError)
+
+
+def _scene_attrs(scene, root: int, runs: int) -> dict:
+    import yaml
+
+    from ..physics.scene import scene_to_dict
+
+    return {"scene": scene.name, "root_seed": int(root), "runs": int(runs),
+            "run_seeds": "run i uses numpy SeedSequence(root_seed, spawn_key=(i,)), state[0] >> 1",
+            "scene_yaml": yaml.safe_dump(scene_to_dict(scene), sort_keys=False)}
+
+
+def _ensemble(args) -> None:
+    from ..analysis.ensemble_plots import plot_distance_exceedance, plot_hazard_maps
+    from ..cli import CliError
+    from ..physics.scene import dump_scene
+    from .hazard import HazardSpec
+    from .runner import Ensemble
+
+    scene, out, root = _prepare(args)
+    try:
+        spec = HazardSpec(half_width=args.extent, cell=args.cell, thresholds=args.thresholds)
+        with _client(args) as client:
+            ens = Ensemble(client, retries=args.retries, progress=not args.no_progress)
+            acc, stats = ens.run(scene, args.runs, spec, root_seed=root, batch_size=args.batch_size)
+    except _errors() as e:
+        raise CliError(str(e)) from None
+    ds = acc.to_dataset(_scene_attrs(scene, root, args.runs))
+    ds.attrs["history"] = f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())} ballistic-sim ensemble " \
+                          f"{' '.join(sys.argv[2:]) if len(sys.argv) > 2 else ''}".strip()
+    nc = out / "hazard.nc"
+    ds.to_netcdf(nc, engine="scipy", format="NETCDF3_64BIT")
+    maps = plot_hazard_maps(ds, out / "hazard_maps.png")
+    curves = plot_distance_exceedance(ds, out / "distance_exceedance.png")
+    summary = {
+        "scene": scene.name, "runs": args.runs, "root_seed": root, "workers": stats.workers,
+        "batch_size": stats.batch_size, "wall_s": stats.wall_s, "warmup_s": stats.warmup_s,
+        "eruptions_per_s": stats.rate, "grid_cells": spec.n, "cell_m": spec.cell, "extent_m": -spec.origin,
+        "energy_thresholds_J": list(spec.thresholds),
+    }
+    from .hazard import CASES
+    from .sweep import sweep_row
+
+    row = sweep_row("", 0.0, acc)
+    for c, case in enumerate(CASES):
+        summary[case] = {"particles": int(acc.particles[c]), "outside_grid": int(acc.outside[c]),
+                         **{f"distance_p{q}": row[f"{case}_p{q}"] for q in (50, 75, 90, 99)},
+                         "distance_max": row[f"{case}_max"], "collisions": int(acc.collisions[c]),
+                         "inter_burst_collisions": int(acc.inter[c])}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    dump_scene(scene, out / "scene.yaml")
+    on, off = summary["collisions"], summary["no_collisions"]
+    print(f"{scene.name}: {args.runs} eruptions on {stats.workers} workers in {stats.wall_s:.2f} s "
+          f"({stats.rate:.1f}/s); p99 distance {on['distance_p99']:.0f} m with collisions, "
+          f"{off['distance_p99']:.0f} m without; {on['outside_grid']} + {off['outside_grid']} deposits beyond "
+          f"the +-{-spec.origin:g} m grid -> {nc}, {maps.name}, {curves.name}")
+
+
+def _sweep(args) -> None:
+    import csv
+
+    from ..analysis.ensemble_plots import plot_scatter, plot_sweep
+    from ..cli import CliError
+    from ..physics.scene import SceneError
+    from .runner import Ensemble
+    from .sweep import parse_param, scene_for, sweep_row, sweep_spec
+
+    try:
+        param = parse_param(args.param)
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    base, out, root = _prepare(args)
+    scenes = []
+    for v in param.values:  # every value validated before any run starts
+        try:
+            scenes.append(scene_for(base, param.key, v, hold_bursts=not args.keep_last_burst_time))
+        except SceneError as e:
+            raise CliError(f"--param {args.param}: {e}") from None
+    spec = sweep_spec(args.scatter_runs)
+    rows, scatter = [], {}
+    start = time.perf_counter()
+    try:
+        with _client(args) as client:
+            ens = Ensemble(client, retries=args.retries, progress=not args.no_progress)
+            for v, scene in zip(param.values, scenes):
+                acc, _ = ens.run(scene, args.runs, spec, root_seed=root, batch_size=args.batch_size,
+                                 label=f"{param.key}={v:g}")
+                rows.append(sweep_row(param.key, v, acc))
+                scatter[v] = acc.scatter
+    except _errors() as e:
+        raise CliError(str(e)) from None
+    wall = time.perf_counter() - start
+    slug = param.slug
+    (out / f"sweep_{slug}.json").write_text(json.dumps(
+        {"param": param.key, "values": list(param.values), "runs": args.runs, "root_seed": root,
+         "scene": base.name, "hold_bursts": not args.keep_last_burst_time, "wall_s": wall, "rows": rows},
+        indent=2) + "\n")
+    with open(out / f"sweep_{slug}.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    fig = plot_sweep(rows, param.label, out / f"sweep_{slug}.png", logx=args.logx)
+    ref = _reference_value(base, param)
+    sc = plot_scatter(scatter[ref], out / f"scatter_{slug}.png", title=f"{param.key} = {ref:g}: ")
+    print(f"{param.key}: {len(rows)} values x {args.runs} eruptions in {wall:.1f} s -> {fig}, {sc.name}, "
+          f"sweep_{slug}.json")
+
+
+def _reference_value(base, param) -> float:
+    """The swept value equal to the base scene's (Fig. 9 is drawn for it), else the first."""
+    from .sweep import scene_for
+
+    for v in param.values:
+        if scene_for(base, param.key, v) == base:
+            return v
+    return param.values[0]

@@ -1,0 +1,170 @@
+"""Ensembles on Dask distributed: an embedded LocalCluster by default, an existing scheduler on request.
+
+Both go through one path: a ``Client`` is made (``Client(LocalCluster(...))`` or ``Client(address)``),
+batches of run indices are submitted with ``retries=``, at most ``max_in_flight`` at a time, and each
+batch's partial :class:`HazardAccumulator` is merged as soon as it arrives (``as_completed``), so the
+client holds one accumulator plus a bounded number of partial ones, whatever the number of runs. A
+worker that dies takes its batches with it; the scheduler reschedules them on the others (and the
+nanny of a local cluster starts a replacement). Integer counts make the result identical whatever the
+worker count, batch size or completion order.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Callable, Iterator, Sequence
+
+from ..physics.scene import Scene
+from .hazard import HazardAccumulator, HazardSpec
+from .seeds import run_seed
+
+__all__ = ["EnsembleError", "EnsembleStats", "run_batch", "run_serial", "warm_up", "dask_client", "Ensemble"]
+
+
+class EnsembleError(RuntimeError):
+    """The ensemble could not run: no scheduler at the address, a batch failed after its retries, ..."""
+
+
+@dataclass
+class EnsembleStats:
+    runs: int
+    workers: int
+    batch_size: int
+    wall_s: float  # submission of the first batch to the last merge (after warm-up)
+    warmup_s: float
+
+    @property
+    def rate(self) -> float:
+        return self.runs / self.wall_s if self.wall_s > 0 else float("nan")
+
+
+def run_batch(scene: Scene, root_seed: int, indices: Sequence[int], spec: HazardSpec,
+              broadphase: str = "none") -> HazardAccumulator:
+    """Runs ``indices`` of the ensemble, each with collisions on and off from the same seed."""
+    from ..physics.compiled import simulate_compiled
+
+    acc = HazardAccumulator(spec)
+    for index in indices:
+        seed = run_seed(root_seed, index)
+        for case, enabled in ((0, True), (1, False)):
+            r = simulate_compiled(scene, seed=seed, collisions=enabled, broadphase=broadphase)
+            acc.add(case, r.deposits, r.collisions, index)
+    return acc
+
+
+def run_serial(scene: Scene, root_seed: int, runs: int, spec: HazardSpec, broadphase: str = "none",
+               start: int = 0) -> HazardAccumulator:
+    """The single-process reference: every run, in order, into one accumulator (no Dask)."""
+    return run_batch(scene, root_seed, range(start, start + runs), spec, broadphase)
+
+
+def warm_up() -> bool:
+    """Loads (or compiles, the first time on a machine) the numba engine in this process."""
+    from ..physics.compiled import simulate_compiled
+    from ..physics.scene import apply_overrides, default_scene
+
+    tiny = apply_overrides(default_scene(), ["bursts.last_burst_time=0.2", "bursts.particles_per_burst.mean=4"])
+    simulate_compiled(tiny, seed=0, collisions=True, broadphase="none")
+    return True
+
+
+@contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None,
+                connect_timeout: float = 10.0) -> Iterator:
+    """A distributed Client: to ``scheduler`` if given, else to an embedded LocalCluster of ``workers``
+    single-threaded worker processes (no dashboard, loopback only)."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=connect_timeout)
+        except (OSError, TimeoutError, ValueError) as e:
+            raise EnsembleError(f"cannot reach the Dask scheduler at {scheduler} within {connect_timeout:g} s "
+                                f"({type(e).__name__}: {str(e).splitlines()[0] if str(e) else 'no answer'})") \
+                from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True, dashboard_address=None,
+                           host="127.0.0.1", silence_logs=logging.ERROR)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+class Ensemble:
+    """A connected Dask client that runs ensembles (reuse one for many scenes, as ``sweep`` does)."""
+
+    def __init__(self, client, batch_fn: Callable = run_batch, retries: int = 2, progress: bool = True):
+        self.client = client
+        self.batch_fn = batch_fn
+        self.retries = retries
+        self.progress = progress
+        self.warmup_s = self._warm_up()
+
+    def _warm_up(self) -> float:
+        start = time.perf_counter()
+        try:
+            self.client.run(warm_up)
+        except Exception as e:  # noqa: BLE001 - a worker that cannot import the package says so here
+            raise EnsembleError(f"worker warm-up failed ({type(e).__name__}: {e}); do the workers have "
+                                f"ballistic_sim importable?") from None
+        return time.perf_counter() - start
+
+    @property
+    def workers(self) -> int:
+        return max(sum(self.client.nthreads().values()), 1)
+
+    def run(self, scene: Scene, runs: int, spec: HazardSpec, root_seed: int = 0, batch_size: int | None = None,
+            max_in_flight: int | None = None, broadphase: str = "none", label: str = "eruptions",
+            ) -> tuple[HazardAccumulator, EnsembleStats]:
+        from distributed import as_completed
+        from tqdm import tqdm
+
+        if runs <= 0:
+            raise EnsembleError(f"runs must be positive, got {runs}")
+        workers = self.workers
+        # ~8 batches per worker balance the load; a batch of >= 1 run amortises the task overhead.
+        batch = batch_size or max(1, min(50, runs // (8 * workers)))
+        in_flight = max_in_flight or 2 * workers
+        starts = iter(range(0, runs, batch))
+        token = f"{time.time_ns():x}"
+
+        def submit(first: int):
+            indices = list(range(first, min(first + batch, runs)))
+            return self.client.submit(self.batch_fn, scene, root_seed, indices, spec, broadphase,
+                                      key=f"ensemble-{token}-{first}", retries=self.retries, pure=False)
+
+        total = HazardAccumulator(spec)
+        start = time.perf_counter()
+        pending = as_completed([submit(s) for _, s in zip(range(in_flight), starts)])
+        bar = tqdm(total=runs, unit="eruption", desc=label, file=sys.stderr, disable=not self.progress,
+                   smoothing=0.1, dynamic_ncols=True)
+        try:
+            for future in pending:
+                try:
+                    part = future.result()
+                except Exception as e:  # noqa: BLE001 - retries exhausted, or a worker killed too often
+                    raise EnsembleError(f"a batch failed after {self.retries} retries: {type(e).__name__}: {e}") \
+                        from None
+                total.merge(part)
+                bar.update(part.n_eruptions)
+                future.release()
+                nxt = next(starts, None)
+                if nxt is not None:
+                    pending.add(submit(nxt))
+        finally:
+            bar.close()
+        wall = time.perf_counter() - start
+        if total.n_eruptions != runs:  # a batch merged twice or lost would break the counts: never silent
+            raise EnsembleError(f"internal: merged {total.n_eruptions} eruptions, expected {runs}")
+        return total, EnsembleStats(runs, workers, batch, wall, self.warmup_s)
