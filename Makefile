@@ -81,3 +81,9 @@ clean:
 	rm -rf $(VENV) build install log *.egg-info .pytest_cache .hypothesis
 	rm -rf recordings/demo recordings/demo_nocollisions
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +
+
+# The ensemble/sweep figures in docs/sweep/ and docs/ensemble/ (the paper's Figs 5-9 and a Table 2
+# hazard map; about 2 min on 2 cores, wall times in docs/sweep/wall_times.json).
+.PHONY: figures-sweep
+figures-sweep: $(STAMP)
+	$(VENV)/bin/python docs/make_sweep_figures.py

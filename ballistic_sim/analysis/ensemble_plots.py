@@ -139,7 +139,9 @@ def plot_scatter(scatter: dict, out: Path, title: str = "") -> Path:
     bx = fig.add_subplot(1, 2, 2)
     bx.scatter(m, d, s=3, alpha=0.3, c=np.minimum(n, 10), cmap="viridis", lw=0)
     bx.set_xscale("log")
-    bx.set_xlabel("bomb mass (kg)")
+    light = int((m < 1e-2).sum())  # the N(0.5, 0.3) m diameter draws reach micro-bombs: off the axis
+    bx.set_xlim(1e-2, max(float(m.max()) * 2, 1.0) if len(m) else 1e4)
+    bx.set_xlabel(f"bomb mass (kg); {light} bombs under 0.01 kg not shown" if light else "bomb mass (kg)")
     bx.set_ylabel("deposition distance (m)")
     bx.set_title("(b) distance vs mass (colour: collisions, capped at 10)", fontsize=10)
     bx.grid(alpha=0.3)

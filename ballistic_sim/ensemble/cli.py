@@ -238,8 +238,20 @@ def _sweep(args) -> None:
     fig = plot_sweep(rows, param.label, out / f"sweep_{slug}.png", logx=args.logx)
     ref = _reference_value(base, param)
     sc = plot_scatter(scatter[ref], out / f"scatter_{slug}.png", title=f"{param.key} = {ref:g}: ")
+    _save_scatter(scatter[ref], out / f"scatter_{slug}.npz", param.key, ref)
     print(f"{param.key}: {len(rows)} values x {args.runs} eruptions in {wall:.1f} s -> {fig}, {sc.name}, "
           f"sweep_{slug}.json")
+
+
+def _save_scatter(scatter: dict, path: Path, key: str, value: float) -> None:
+    """The Fig. 9 points (collisions on): one row per bomb of the merged runs."""
+    import numpy as np
+
+    runs = sorted(scatter)
+    cols = [np.concatenate([scatter[i][k] for i in runs]) if runs else np.zeros(0) for k in range(3)]
+    run = np.concatenate([np.full(len(scatter[i][0]), i) for i in runs]) if runs else np.zeros(0, int)
+    np.savez_compressed(path, distance=cols[0], n_collisions=cols[1], mass=cols[2], run=run,
+                        key=np.array(key), value=np.array(value))
 
 
 def _reference_value(base, param) -> float:
