@@ -159,9 +159,11 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", help="where to write the PNGs (default: run_dir)")
     plot.set_defaults(run=_plot)
 
-    from .recording.commands import add_commands
+    from .ensemble.cli import add_parsers as add_ensemble_parsers  # `ensemble` and `sweep`
+    from .recording.commands import add_commands as add_recording_parsers  # `info`, `replay`, `rerun`
 
-    add_commands(sub)
+    add_ensemble_parsers(sub)
+    add_recording_parsers(sub)
     return parser
 
 
