@@ -5,6 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from .argtypes import non_negative_int, rate_hz
 from .config_files import DEFAULT_SCENE, resolve_scene_path
 
 
@@ -98,24 +99,8 @@ def _writable_dir(path: Path) -> None:
         raise CliError(f"output path {path} is not a folder")
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
-    return value
 
 
-def _rate(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a rate in Hz, got {text!r}") from None
-    if not 0 < value <= 10_000:
-        raise argparse.ArgumentTypeError(f"expected 0 < Hz <= 10000, got {text!r}")
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -130,7 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("scene", nargs="?", default=str(DEFAULT_SCENE),
                      help="scene YAML (a path, or a name in config/ such as stromboli_fig3); "
                           "default: the paper's Table 2 scene")
-    sim.add_argument("--seed", type=_seed, help="random seed (default: the scene's)")
+    sim.add_argument("--seed", type=non_negative_int, help="random seed (default: the scene's)")
     sim.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
                      help="override one scene value, e.g. --set collisions.restitution=0.5 (repeatable)")
     sim.add_argument("--no-collisions", action="store_true", help="particles pass through each other")
@@ -139,9 +124,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also write the eruption node's messages to a rosbag2-compatible MCAP (no DDS)")
     sim.add_argument("--rrd", metavar="FILE.rrd", help="also write a Rerun recording of the eruption")
     sim.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
-    sim.add_argument("--state-rate", type=_rate, default=50.0, metavar="HZ",
+    sim.add_argument("--state-rate", type=rate_hz, default=50.0, metavar="HZ",
                      help="sim-time rate of particle states in the MCAP (the node's state_rate)")
-    sim.add_argument("--marker-rate", type=_rate, default=10.0, metavar="HZ",
+    sim.add_argument("--marker-rate", type=rate_hz, default=10.0, metavar="HZ",
                      help="sim-time rate of markers in the MCAP (the node's marker_rate)")
     sim.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="table format")
     sim.add_argument("--engine", choices=("compiled", "python"), default="compiled",

@@ -18,6 +18,7 @@ from ballistic_sim.io.tables import read_table
 from ballistic_sim.physics.records import COLLISION_COLUMNS, DEPOSIT_COLUMNS
 from ballistic_sim.physics.scene import default_scene, load_scene
 from ballistic_sim.physics.simulate import simulate
+from cli_run import run_main, assert_one_line_error  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 SUMMARY_KEYS = {
@@ -36,22 +37,8 @@ def script() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "ballistic_sim.cli"]
 
 
-def run_main(argv, capsys) -> tuple[int, str, str]:
-    """``main(argv)`` as the console script runs it: argparse's SystemExit becomes the exit status."""
-    try:
-        rc = main([str(a) for a in argv])
-    except SystemExit as e:
-        rc = e.code if isinstance(e.code, int) else 1
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
-def assert_one_line_error(rc, err, *fragments):
-    assert rc != 0
-    assert "Traceback" not in err
-    assert err.endswith("\n") and err.count("\n") == 1, f"expected one line on stderr, got:\n{err}"
-    for fragment in fragments:
-        assert fragment in err, (fragment, err)
 
 
 @pytest.fixture(scope="module")

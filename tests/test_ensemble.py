@@ -23,6 +23,7 @@ from ballistic_sim.ensemble.hazard import HazardAccumulator, HazardError, Hazard
 from ballistic_sim.ensemble.runner import Ensemble, EnsembleError, dask_client, run_batch, run_serial
 from ballistic_sim.ensemble.seeds import run_seed
 from ballistic_sim.physics.scene import apply_overrides, default_scene
+from cli_run import run_main, assert_one_line_error  # noqa: E402
 
 # Batch functions defined here travel to the workers by value (the workers cannot import this file).
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
@@ -35,21 +36,8 @@ RUNS = 6
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def run_main(argv, capsys):
-    try:
-        rc = main([str(a) for a in argv])
-    except SystemExit as e:
-        rc = e.code if isinstance(e.code, int) else 1
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
-def assert_one_line_error(rc, err, *fragments):
-    assert rc == 2, err
-    assert "Traceback" not in err
-    assert err.endswith("\n") and err.count("\n") == 1, f"expected one line on stderr, got:\n{err}"
-    for fragment in fragments:
-        assert fragment in err, (fragment, err)
 
 
 @pytest.fixture(scope="module")
@@ -284,7 +272,7 @@ def test_cli_against_real_scheduler_gives_the_same_file(cli_embedded, cluster, t
     (["--runs", "0"], ["--runs", "positive integer"]),
     (["--runs", "x"], ["--runs", "positive integer"]),
     (["--runs", "2", "--workers", "0"], ["--workers", "positive integer"]),
-    (["--runs", "2", "--cell", "-5"], ["--cell", "positive number"]),
+    (["--runs", "2", "--cell", "-5"], ["--cell", "number > 0"]),
     (["--runs", "2", "--thresholds", "200,60"], ["--thresholds", "increasing"]),
     (["--runs", "2", "--cell", "1", "--extent", "5000"], ["ensemble: error:", "exceeds"]),
     (["--runs", "2", "--set", "bursts.nope=1"], ["ensemble: error:", "bursts.nope", "unknown key"]),

@@ -27,6 +27,7 @@ from ballistic_sim.recording.qos import parse_offered_qos  # noqa: E402
 from ballistic_sim.recording.reader import Recording  # noqa: E402
 from ballistic_sim.ros import topics  # noqa: E402
 from ballistic_sim.ros.stream import EruptionStream, StreamConfig  # noqa: E402
+from cli_run import run_main  # noqa: E402
 
 CLI = [str(Path(sys.prefix) / "bin" / "ballistic-sim")]
 SCENE = apply_overrides(default_scene(), ["name=recording-test", "bursts.last_burst_time=1.5", "seed=11"])
@@ -173,21 +174,9 @@ def test_simulate_mcap_and_info_cli(tmp_path):
     assert counts["/eruption/deposits"] == counts["/eruption/deposits"] > 0
 
 
-def _run(args):
-    """The CLI in this process (each subprocess would pay ~2 s of imports)."""
-    import contextlib
-    import io
-    from types import SimpleNamespace
-
-    from ballistic_sim.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(args)
-    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
-def test_truncated_file_recovers_what_it_can_and_says_so(recorded, tmp_path):
+def test_truncated_file_recovers_what_it_can_and_says_so(recorded, tmp_path, capsys):
     path, _, _ = recorded
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
@@ -200,26 +189,33 @@ def test_truncated_file_recovers_what_it_can_and_says_so(recorded, tmp_path):
         assert len(recovered) < whole.message_count
         full = [(m.topic, m.log_time) for m in whole.messages()]
     assert set((m.topic, m.log_time) for m in recovered) <= set(full)
-    r = _run(["info", str(cut)])
+    r = _cli(capsys, ["info", str(cut)])
     assert r.returncode == 2 and "damaged" in r.stderr and "Traceback" not in r.stderr
     assert "recording-test" in r.stdout  # the recovered part is still described
-    r = _run(["rerun", str(cut), "-o", str(tmp_path / "cut.rrd")])
+    r = _cli(capsys, ["rerun", str(cut), "-o", str(tmp_path / "cut.rrd")])
     assert r.returncode == 0 and "warning" in r.stderr
+
+
+def _cli(capsys, args):
+    from types import SimpleNamespace
+
+    rc, out, err = run_main(args, capsys)
+    return SimpleNamespace(returncode=rc, stdout=out, stderr=err)
 
 
 @pytest.mark.parametrize("content, message", [
     (b"", "not an MCAP file"),
     (b"PK\x03\x04 this is a zip file", "not an MCAP file"),
 ])
-def test_not_an_mcap_file(tmp_path, content, message):
+def test_not_an_mcap_file(tmp_path, content, message, capsys):
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(content)
     for command in (["info", str(bad)], ["rerun", str(bad), "-o", str(tmp_path / "x.rrd")], ["replay", str(bad)]):
-        r = _run(command)
+        r = _cli(capsys, command)
         assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, (command, r.stderr)
 
 
-def test_corrupt_chunk_in_the_middle(recorded, tmp_path):
+def test_corrupt_chunk_in_the_middle(recorded, tmp_path, capsys):
     path, _, _ = recorded
     data = bytearray(path.read_bytes())
     with open(path, "rb") as f:
@@ -232,11 +228,11 @@ def test_corrupt_chunk_in_the_middle(recorded, tmp_path):
     with Recording(bad) as rec:
         with pytest.raises(RecordingError, match="damaged"):
             list(rec.messages())
-    r = _run(["rerun", str(bad), "-o", str(tmp_path / "c.rrd")])
+    r = _cli(capsys, ["rerun", str(bad), "-o", str(tmp_path / "c.rrd")])
     assert r.returncode == 2 and "damaged" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_unwritable_or_full_outputs_fail_clearly(tmp_path):
+def test_unwritable_or_full_outputs_fail_clearly(tmp_path, capsys):
     with pytest.raises(RecordingError, match="cannot write"):
         BagWriter(tmp_path / "missing" / "x.mcap")
     with pytest.raises(RecordingError, match="directory"):
@@ -244,20 +240,20 @@ def test_unwritable_or_full_outputs_fail_clearly(tmp_path):
     with pytest.raises(RecordingError, match="unknown compression"):
         BagWriter(tmp_path / "x.mcap", compression="gzip")
     if Path("/dev/full").exists():
-        r = _run(["simulate", "--set", "bursts.last_burst_time=1.0", "--mcap", "/dev/full"])
+        r = _cli(capsys, ["simulate", "--set", "bursts.last_burst_time=1.0", "--mcap", "/dev/full"])
         assert r.returncode == 2 and "disk is full" in r.stderr and "Traceback" not in r.stderr
-    r = _run(["simulate", "--mcap", str(tmp_path / "nope" / "x.mcap")])
+    r = _cli(capsys, ["simulate", "--mcap", str(tmp_path / "nope" / "x.mcap")])
     assert r.returncode == 2 and "cannot write" in r.stderr
-    r = _run(["simulate"])
+    r = _cli(capsys, ["simulate"])
     assert r.returncode == 2 and "nothing to write" in r.stderr
 
 
-def test_rerun_file_has_the_entities_and_counts(recorded, tmp_path):
+def test_rerun_file_has_the_entities_and_counts(recorded, tmp_path, capsys):
     import rerun.chunk as rrc
 
     path, result, published = recorded
     out = tmp_path / "eruption.rrd"
-    r = _run(["rerun", str(path), "-o", str(out)])
+    r = _cli(capsys, ["rerun", str(path), "-o", str(out)])
     assert r.returncode == 0, r.stderr
     verify = subprocess.run([str(Path(sys.prefix) / "bin" / "rerun"), "rrd", "verify", str(out)],
                             capture_output=True, text=True, timeout=120)
@@ -277,12 +273,12 @@ def test_rerun_file_has_the_entities_and_counts(recorded, tmp_path):
     assert "/world/deposits" in rows and "/world/vent" in rows
 
 
-def test_bombs_in_rerun_match_the_point_clouds(recorded, tmp_path):
+def test_bombs_in_rerun_match_the_point_clouds(recorded, tmp_path, capsys):
     import rerun.chunk as rrc
 
     path, _, published = recorded
     out = tmp_path / "e.rrd"
-    assert _run(["rerun", str(path), "-o", str(out)]).returncode == 0
+    assert _cli(capsys, ["rerun", str(path), "-o", str(out)]).returncode == 0
     total = 0
     for chunk in rrc.RrdReader(out).store().stream():
         if str(chunk.entity_path) == "/world/bombs":

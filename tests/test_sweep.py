@@ -7,22 +7,15 @@ import json
 import numpy as np
 import pytest
 
-from ballistic_sim.cli import main
 from ballistic_sim.ensemble.runner import run_serial
 from ballistic_sim.ensemble.sweep import parse_param, scene_for, sweep_row, sweep_spec
 from ballistic_sim.physics.sampling import sample
 from ballistic_sim.physics.scene import SceneError, apply_overrides, default_scene
+from cli_run import run_main  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def run_main(argv, capsys):
-    try:
-        rc = main([str(a) for a in argv])
-    except SystemExit as e:
-        rc = e.code if isinstance(e.code, int) else 1
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def test_parse_param_and_aliases():

@@ -9,39 +9,16 @@ import sys
 import time
 from pathlib import Path
 
+from ..argtypes import non_negative_int, positive_float, positive_int
 from .hazard import DEFAULT_THRESHOLDS
 
 DEFAULT_WORKERS = max(1, min(os.cpu_count() or 1, 8))
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
 
 
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
-    return value
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
 
 
 def _thresholds(text: str) -> tuple[float, ...]:
@@ -59,20 +36,20 @@ def _common(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("scene", nargs="?", default=str(DEFAULT_SCENE),
                    help="scene YAML (a path or a name in config/); default: the paper's Table 2 scene")
-    p.add_argument("--runs", type=_positive_int, required=True, help="eruptions (per swept value, for sweep)")
-    p.add_argument("--workers", type=_positive_int, default=DEFAULT_WORKERS,
+    p.add_argument("--runs", type=positive_int, required=True, help="eruptions (per swept value, for sweep)")
+    p.add_argument("--workers", type=positive_int, default=DEFAULT_WORKERS,
                    help=f"worker processes of the embedded local Dask cluster (default {DEFAULT_WORKERS}, "
                         "the CPU count up to 8); ignored with --scheduler")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786 (its workers must import ballistic_sim)")
-    p.add_argument("--connect-timeout", type=_positive_float, default=10.0, metavar="S",
+    p.add_argument("--connect-timeout", type=positive_float, default=10.0, metavar="S",
                    help="seconds to wait for --scheduler (default 10)")
-    p.add_argument("--seed", type=_non_negative_int, help="root seed; run i uses SeedSequence(root).spawn()[i] "
+    p.add_argument("--seed", type=non_negative_int, help="root seed; run i uses SeedSequence(root).spawn()[i] "
                                                           "(default: the scene's seed)")
     p.add_argument("--set", action="append", metavar="KEY.PATH=VALUE", help="override a scene value (repeatable)")
-    p.add_argument("--batch-size", type=_positive_int, help="runs per Dask task (default: about runs / (8 x workers), "
+    p.add_argument("--batch-size", type=positive_int, help="runs per Dask task (default: about runs / (8 x workers), "
                                                             "at most 50)")
-    p.add_argument("--retries", type=_non_negative_int, default=2, help="retries of a failed batch (default 2)")
+    p.add_argument("--retries", type=non_negative_int, default=2, help="retries of a failed batch (default 2)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--out", required=True, help="output folder (created if missing)")
 
@@ -81,9 +58,9 @@ def add_parsers(sub) -> None:
     ens = sub.add_parser("ensemble", help="N eruptions on Dask; hazard maps and distance exceedance, "
                                           "collisions on and off, as NetCDF and PNG")
     _common(ens)
-    ens.add_argument("--extent", type=_positive_float, default=2000.0, metavar="M",
+    ens.add_argument("--extent", type=positive_float, default=2000.0, metavar="M",
                      help="the grid covers [-M, M] x [-M, M] around the vent (default 2000 m)")
-    ens.add_argument("--cell", type=_positive_float, default=20.0, metavar="M", help="grid cell side (default 20 m)")
+    ens.add_argument("--cell", type=positive_float, default=20.0, metavar="M", help="grid cell side (default 20 m)")
     ens.add_argument("--thresholds", type=_thresholds, default=DEFAULT_THRESHOLDS, metavar="J1,J2,...",
                      help="impact kinetic-energy thresholds in J (default 60,200,1000,1e5,1e6)")
     ens.set_defaults(run=_ensemble)
@@ -96,7 +73,7 @@ def add_parsers(sub) -> None:
                          "diameter, C_R")
     sw.add_argument("--keep-last-burst-time", action="store_true",
                     help="sweeping the burst interval: keep T_l (fewer bursts) instead of holding N fixed")
-    sw.add_argument("--scatter-runs", type=_non_negative_int, default=10,
+    sw.add_argument("--scatter-runs", type=non_negative_int, default=10,
                     help="runs merged in the Fig. 9 scatter (default 10, as in the paper)")
     sw.add_argument("--logx", action="store_true", help="logarithmic parameter axis")
     sw.set_defaults(run=_sweep)

@@ -5,6 +5,7 @@ import argparse
 import json
 import sys
 
+from ..argtypes import non_negative_int, positive_float
 from . import RecordingError
 
 
@@ -86,14 +87,6 @@ def _rerun(args: argparse.Namespace) -> None:
           f"{result['images']} images -> {where}")
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return value
 
 
 def add_commands(sub) -> None:
@@ -104,11 +97,11 @@ def add_commands(sub) -> None:
 
     replay = sub.add_parser("replay", help="republish an MCAP recording with /clock (like ros2 bag play --clock)")
     replay.add_argument("file", help="an .mcap file")
-    replay.add_argument("--rate", type=_positive, default=1.0, help="playback speed factor (default 1)")
+    replay.add_argument("--rate", type=positive_float, default=1.0, help="playback speed factor (default 1)")
     replay.add_argument("--loop", action="store_true", help="start again at the end, until interrupted")
     replay.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics")
     replay.add_argument("--no-clock", action="store_true", help="do not publish /clock from the log times")
-    replay.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+    replay.add_argument("--wait-for-subscribers", type=non_negative_int, default=0, metavar="N",
                         help="start once every replayed topic has N subscribers")
     replay.set_defaults(run=_replay)
 

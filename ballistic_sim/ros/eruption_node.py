@@ -9,12 +9,9 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass
-import os
-import tempfile
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -26,6 +23,7 @@ from ..config_files import DEFAULT_SCENE, resolve_scene_path
 from ..physics.scene import Scene, SceneError, apply_overrides, load_scene
 from . import conversions as conv
 from . import topics
+from .lifecycle import drain, ensure_log_dir
 from .stream import EruptionStream, StreamConfig
 
 CALLBACK_BUDGET_S = 0.02  # wall time per timer callback before yielding to services
@@ -220,8 +218,7 @@ class EruptionNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    if not any(os.environ.get(k) for k in ("ROS_LOG_DIR", "ROS_HOME", "HOME")):
-        os.environ["ROS_LOG_DIR"] = tempfile.gettempdir()  # rcl needs somewhere to log, even with env -i
+    ensure_log_dir()
     rclpy.init(args=args)
     try:
         node = EruptionNode()
@@ -232,11 +229,7 @@ def main(args: list[str] | None = None) -> int:
     try:
         while rclpy.ok() and not (node.finished and not node.settings.loop):
             rclpy.spin_once(node, timeout_sec=0.1)
-        # reliable subscribers must have acknowledged the tail before the publishers go away
-        deadline = time.monotonic() + 10.0
-        for pub in node.publishers:
-            while rclpy.ok() and time.monotonic() < deadline and not pub.wait_for_all_acked(Duration(seconds=0.1)):
-                pass
+        drain(node.publishers)  # reliable subscribers get the tail before the publishers go away
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:

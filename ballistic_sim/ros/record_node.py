@@ -11,9 +11,7 @@ from __future__ import annotations
 import argparse
 import heapq
 import itertools
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -33,6 +31,7 @@ from ..recording import RecordingError
 from ..recording.bag import COMPRESSIONS, BagWriter
 from ..recording.cdr import stamp_ns
 from . import topics
+from .lifecycle import ensure_log_dir
 
 
 def _request_qos(topic: topics.Topic) -> QoSProfile:
@@ -153,8 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     except RecordingError as e:
         print(f"record: error: {e}", file=sys.stderr)
         return 2
-    if not any(os.environ.get(k) for k in ("ROS_LOG_DIR", "ROS_HOME", "HOME")):
-        os.environ["ROS_LOG_DIR"] = tempfile.gettempdir()
+    ensure_log_dir()
     rclpy.init(args=argv)
     node = RecorderNode(bag, selected, args.reorder_window, args.stop_when_finished)
     node.get_logger().info(f"recording {len(selected)} topics to {output}")

@@ -6,14 +6,10 @@ QoS their publishers offered. A damaged file is replayed as far as it can be rec
 """
 from __future__ import annotations
 
-import os
-import sys
-import tempfile
 import time
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -24,6 +20,7 @@ from ..recording.qos import parse_offered_qos
 from ..recording.reader import Recording
 from . import topics
 from .conversions import to_time
+from .lifecycle import drain, ensure_log_dir
 
 DEFAULT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 WAIT_TIMEOUT_S = 60.0
@@ -51,8 +48,7 @@ def replay(path, rate: float = 1.0, loop: bool = False, selected: list[str] | No
     missing = [n for n in names if n not in recording.topics]
     if missing:
         raise RecordingError(f"{path} has no topic(s) {', '.join(missing)}; it has {', '.join(recording.topics)}")
-    if not any(os.environ.get(k) for k in ("ROS_LOG_DIR", "ROS_HOME", "HOME")):
-        os.environ["ROS_LOG_DIR"] = tempfile.gettempdir()
+    ensure_log_dir()
     rclpy.init()
     node = rclpy.create_node("replay")
     published = Published({n: 0 for n in names})
@@ -91,10 +87,7 @@ def replay(path, rate: float = 1.0, loop: bool = False, selected: list[str] | No
                 published[m.topic] += 1
             if not loop:
                 break
-        end = time.monotonic() + 10.0
-        for pub in pubs.values():
-            while rclpy.ok() and time.monotonic() < end and not pub.wait_for_all_acked(Duration(seconds=0.1)):
-                pass
+        drain(pubs.values())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
