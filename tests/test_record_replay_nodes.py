@@ -127,10 +127,23 @@ def test_recorder_file_has_scene_status_and_qos(recorded):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_leaves_a_valid_indexed_file(scene_file, offline, tmp_path, sig):
     out = tmp_path / "stopped.mcap"
+    context = Context()
+    rclpy.init(context=context)
+    watcher = rclpy.create_node("signal_watcher", context=context)
+    deposits = []
+    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+    watcher.create_subscription(topics.DEPOSITS.type, topics.DEPOSITS.name, deposits.append, keep_all)
+    for t in (topics.BURSTS, topics.COLLISIONS):  # the node counts subscribers on every event topic
+        watcher.create_subscription(t.type, t.name, lambda _: None, keep_all)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(watcher)
     rec = recorder(["-o", str(out)])
-    node = eruption(scene_file, rtf=1.0)  # 7 s of sim time in real time: stopped half way
+    node = eruption(scene_file, rtf=1.0, wait=2)  # starts once the recorder and the watcher are there
     try:
-        time.sleep(4.0)
+        deadline = time.monotonic() + 60
+        while len(deposits) < 20 and time.monotonic() < deadline:  # well into the eruption, not at its end
+            executor.spin_once(timeout_sec=0.05)
+        assert deposits, "the eruption never started"
         rec.send_signal(sig)
         rec_out = rec.communicate(timeout=30)[0]
     finally:
@@ -138,12 +151,14 @@ def test_a_signal_leaves_a_valid_indexed_file(scene_file, offline, tmp_path, sig
             if p.poll() is None:
                 p.kill()
                 p.wait()
+        watcher.destroy_node()
+        rclpy.shutdown(context=context)
     assert rec.returncode == 0, rec_out
     got, want = decoded(out), decoded(offline)  # decoded() asserts the file is intact
-    deposits = got[topics.DEPOSITS.name]
+    recorded = got[topics.DEPOSITS.name]
     assert 0 < len(got[topics.PARTICLES.name]) < len(want[topics.PARTICLES.name])
-    n = len(deposits)
-    assert deposits == want[topics.DEPOSITS.name][:n], "what was received is there, in order"
+    assert 0 < len(recorded) < len(want[topics.DEPOSITS.name])
+    assert recorded == want[topics.DEPOSITS.name][:len(recorded)], "what was received is there, in order"
 
 
 def test_recorder_refuses_bad_arguments(tmp_path):
