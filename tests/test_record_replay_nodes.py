@@ -88,7 +88,7 @@ def recorder(args) -> subprocess.Popen:
 @pytest.fixture(scope="module")
 def recorded(scene_file, tmp_path_factory):
     out = tmp_path_factory.mktemp("recorded") / "recorded.mcap"
-    rec = recorder(["-o", str(out), "--stop-when-finished"])
+    rec = recorder(["-o", str(out), "--stop-when-finished", "--rrd", str(out.with_suffix(".rrd"))])
     node = eruption(scene_file, rtf=0.0)  # as fast as it goes: the recorder must keep up
     try:
         node_out = node.communicate(timeout=120)[0]
@@ -122,6 +122,14 @@ def test_recorder_file_has_scene_status_and_qos(recorded):
         qos = rec.topics[topics.DEPOSITS.name].metadata["offered_qos_profiles"]
         assert "reliable" in qos  # the offer discovered from the eruption node
     assert "wrote" in output
+
+
+def test_recorder_also_writes_the_rerun_file(recorded):
+    import rerun.chunk as rrc
+
+    path, _ = recorded
+    entities = {str(c.entity_path) for c in rrc.RrdReader(path.with_suffix(".rrd")).store().stream()}
+    assert {"/world/bombs", "/world/deposits", "/stats/airborne"} <= entities
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
