@@ -52,7 +52,8 @@ $(MSGS_STAMP): $(STAMP) scripts/build_msgs.sh $(MSG_SOURCES)
 	@touch $@
 
 demo: $(STAMP)
-	$(VENV)/bin/ballistic-sim simulate $(SCENE) --out recordings/demo
+	$(VENV)/bin/ballistic-sim simulate $(SCENE) --out recordings/demo --mcap recordings/demo/eruption.mcap \
+	  --rrd recordings/demo/eruption.rrd
 	$(VENV)/bin/ballistic-sim simulate $(SCENE) --no-collisions --out recordings/demo_nocollisions
 	$(VENV)/bin/ballistic-sim plot recordings/demo --compare recordings/demo_nocollisions
 

@@ -30,12 +30,13 @@ def _simulate(args: argparse.Namespace) -> None:
     if not (args.out or args.mcap or args.rrd):
         raise CliError("nothing to write: give --out DIR, --mcap FILE and/or --rrd FILE")
     collisions = False if args.no_collisions else None
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        _writable_dir(out)  # first: --mcap/--rrd may point into it
     if args.mcap or args.rrd:
         _record(scene, args)
-    if not args.out:
+    if out is None:
         return
-    out = Path(args.out)
-    _writable_dir(out)
     if args.engine == "python":
         result = simulate(scene, seed=args.seed, collisions=collisions, audit=args.audit)
     else:
