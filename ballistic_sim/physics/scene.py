@@ -19,10 +19,12 @@ import yaml
 
 __all__ = [
     "SceneError", "Normal", "Ground", "Collisions", "Vent", "Bursts", "ExplicitParticle", "Particles",
-    "Limits", "Scene", "default_scene", "scene_from_dict", "load_scene", "scene_to_dict", "dump_scene",
+    "Limits", "Sensor", "BombTemperature", "Camera", "Scene", "default_scene", "scene_from_dict", "load_scene", "scene_to_dict", "dump_scene",
     "apply_overrides", "MAX_BURSTS",
 ]
 
+ENCODINGS = ("16UC1", "32FC1")
+TEMPERATURE_MODELS = ("constant", "cooling")
 MAX_BURSTS = 1e7  # last_burst_time / interval.mean above this is almost surely a typo (units?)
 
 
@@ -87,6 +89,59 @@ class Limits:
 
 
 @dataclass(frozen=True)
+class Sensor:
+    """What the thermal camera measures and how it is encoded.
+
+    16UC1: counts = round(T / kelvin_per_count) (offset 0 K), clipped to [0, 65535]; 32FC1: kelvin.
+    ``netd``: noise-equivalent temperature difference, the std (K) of white Gaussian noise added to
+    every pixel's brightness temperature. ``band_um``: the spectral band (micrometres) of the in-band
+    Planck radiance in which bombs and background mix.
+    """
+
+    encoding: str = "16UC1"
+    kelvin_per_count: float = 0.04
+    netd: float = 0.05
+    band_um: tuple[float, float] = (7.5, 14.0)
+
+
+@dataclass(frozen=True)
+class BombTemperature:
+    """Bomb surface temperature (K).
+
+    constant: every airborne bomb is at ``initial``. cooling: Newtonian cooling towards the camera's
+    background temperature T_a, T(t) = T_a + (initial - T_a) exp(-age / tau), with age = t - t_eject
+    and tau = time_constant * D / 1 m (a lumped body: heat capacity ~ D^3 over surface ~ D^2).
+    ``emissivity`` applies to the bomb; the rest of its radiance is reflected background.
+    """
+
+    model: str = "constant"
+    initial: float = 1100.0
+    time_constant: float = 60.0  # s, for a 1 m bomb (cooling only)
+    emissivity: float = 1.0
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A virtual thermal camera in the vent frame (x east, y north, z up, m).
+
+    Orientation: exactly one of ``look_at`` (a point the optical axis goes through, with ``up`` giving
+    the image's up direction) or ``orientation`` (quaternion [x, y, z, w] of the camera optical frame,
+    z forward, x right, y down, in the vent frame). Resolution and intrinsics come from ``camera_info``
+    (a ROS CameraInfo; in a scene file a path relative to the scene file, or the mapping inline).
+    """
+
+    position: tuple[float, float, float]
+    camera_info: Any  # observation.camera_info.CameraInfo
+    look_at: tuple[float, float, float] | None = None
+    orientation: tuple[float, float, float, float] | None = None
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    frame_rate: float = 30.0
+    background_temperature: float = 290.0
+    sensor: Sensor = Sensor()
+    bomb_temperature: BombTemperature = BombTemperature()
+
+
+@dataclass(frozen=True)
 class Scene:
     name: str
     seed: int
@@ -97,6 +152,7 @@ class Scene:
     bursts: Bursts
     particles: Particles
     limits: Limits
+    camera: Camera | None = None  # a thermal camera; None = no camera (nothing of it is built)
 
     @property
     def is_explicit(self) -> bool:
@@ -145,6 +201,12 @@ _SCHEMA: dict[str, Any] = {
         "explicit": None,
     },
     "limits": {"max_events": None},
+    "camera": {
+        "position": None, "look_at": None, "orientation": None, "up": None, "camera_info": None,
+        "frame_rate": None, "background_temperature": None,
+        "sensor": {"encoding": None, "kelvin_per_count": None, "netd": None, "band_um": None},
+        "bomb_temperature": {"model": None, "initial": None, "time_constant": None, "emissivity": None},
+    },
 }
 _EXPLICIT_KEYS = ("t", "position", "velocity", "diameter", "density")
 # What an explicit particle list makes meaningless; giving both is an error rather than silently ignored.
@@ -247,8 +309,11 @@ class _Reader:
         return (x, y, z)
 
 
-def scene_from_dict(data: Any, source: str = "<scene>") -> Scene:
-    """Validate a plain (YAML-shaped) dict and fill every omitted key with its Table 2 value."""
+def scene_from_dict(data: Any, source: str = "<scene>", base_dir: str | Path | None = None) -> Scene:
+    """Validate a plain (YAML-shaped) dict and fill every omitted key with its Table 2 value.
+
+    ``base_dir``: where a ``camera.camera_info`` path is resolved (the scene file's folder; default cwd).
+    """
     r = _Reader(source)
     base = default_scene()
     if data is None:
@@ -326,8 +391,130 @@ def scene_from_dict(data: Any, source: str = "<scene>") -> Scene:
         max_events=(r.integer(lim["max_events"], "limits.max_events")
                     if "max_events" in lim else base.limits.max_events),
     )
+    camera = None
+    if top.get("camera") is not None:  # null = no camera, so an override can switch it off
+        camera = _camera(r, top["camera"], base_dir)
     return Scene(name=name, seed=seed, gravity=gravity, ground=ground, collisions=collisions, vent=vent,
-                 bursts=bursts, particles=particles, limits=limits)
+                 bursts=bursts, particles=particles, limits=limits, camera=camera)
+
+
+def _camera(r: _Reader, value: Any, base_dir: str | Path | None) -> Camera:
+    from ..observation.camera_info import CameraInfoError, camera_info_from_dict, load_camera_info
+
+    path = "camera"
+    c = r.mapping(value, path, tuple(_SCHEMA["camera"]))
+    for key in ("position", "camera_info"):
+        if key not in c:
+            raise r.fail(_join(path, key), "missing (a camera needs position, camera_info and one of "
+                                           "look_at or orientation)")
+    given = [k for k in ("look_at", "orientation") if c.get(k) is not None]
+    if len(given) != 1:
+        raise r.fail(path, "expected exactly one of look_at [x, y, z] or orientation [qx, qy, qz, qw]; "
+                           f"found {' and '.join(given) if given else 'neither'}")
+    position = r.vector(c["position"], "camera.position")
+    look_at = orientation = None
+    up = r.vector(c["up"], "camera.up") if "up" in c else Camera.__dataclass_fields__["up"].default
+    if c.get("look_at") is not None:
+        look_at = r.vector(c["look_at"], "camera.look_at")
+        axis = [a - b for a, b in zip(look_at, position)]
+        n_axis = math.sqrt(sum(a * a for a in axis))
+        if n_axis == 0.0:
+            raise r.fail("camera.look_at", "expected a point other than camera.position")
+        n_up = math.sqrt(sum(a * a for a in up))
+        cross = (axis[1] * up[2] - axis[2] * up[1], axis[2] * up[0] - axis[0] * up[2],
+                 axis[0] * up[1] - axis[1] * up[0])
+        if n_up == 0.0 or math.sqrt(sum(a * a for a in cross)) < 1e-6 * n_axis * n_up:
+            raise r.fail("camera.up", f"expected a direction not parallel to the viewing direction; found {list(up)}")
+    else:
+        q = c["orientation"]
+        if not isinstance(q, (list, tuple)) or len(q) != 4:
+            raise r.fail("camera.orientation", f"expected a quaternion [qx, qy, qz, qw]; {_found(q)}")
+        q = tuple(r.number(v, f"camera.orientation[{k}]") for k, v in enumerate(q))
+        norm = math.sqrt(sum(v * v for v in q))
+        if abs(norm - 1.0) > 1e-3:
+            raise r.fail("camera.orientation", f"expected a unit quaternion (norm 1 within 1e-3); found norm {norm:.6g}")
+        orientation = tuple(v / norm for v in q)
+
+    info_value = c["camera_info"]
+    try:
+        if isinstance(info_value, str):
+            info_path = Path(info_value)
+            if not info_path.is_absolute() and base_dir is not None:
+                info_path = Path(base_dir) / info_path
+            info = load_camera_info(info_path)
+        elif isinstance(info_value, dict):
+            info = camera_info_from_dict(info_value, f"{r.source}: camera.camera_info")
+        else:
+            raise r.fail("camera.camera_info", f"expected a path to a CameraInfo YAML or the CameraInfo "
+                                               f"mapping inline; {_found(info_value)}")
+    except CameraInfoError as exc:
+        raise r.fail("camera.camera_info", str(exc)) from None
+
+    d = Camera.__dataclass_fields__
+    frame_rate = (r.number(c["frame_rate"], "camera.frame_rate", low=0.0, low_open=True)
+                  if "frame_rate" in c else d["frame_rate"].default)
+    background = (r.number(c["background_temperature"], "camera.background_temperature", low=1.0)
+                  if "background_temperature" in c else d["background_temperature"].default)
+
+    s = r.mapping(c.get("sensor", {}), "camera.sensor", tuple(_SCHEMA["camera"]["sensor"]))
+    ds = Sensor()
+    encoding = s.get("encoding", ds.encoding)
+    if encoding not in ENCODINGS:
+        raise r.fail("camera.sensor.encoding", f"expected one of {', '.join(ENCODINGS)}; {_found(encoding)}")
+    band = ds.band_um
+    if "band_um" in s:
+        b = s["band_um"]
+        if not isinstance(b, (list, tuple)) or len(b) != 2:
+            raise r.fail("camera.sensor.band_um", f"expected [low, high] in micrometres; {_found(b)}")
+        band = tuple(r.number(v, f"camera.sensor.band_um[{k}]", low=0.1, high=1000.0) for k, v in enumerate(b))
+        if not band[0] < band[1]:
+            raise r.fail("camera.sensor.band_um", f"expected low < high; found {list(band)}")
+    sensor = Sensor(
+        encoding=encoding,
+        kelvin_per_count=(r.number(s["kelvin_per_count"], "camera.sensor.kelvin_per_count", low=0.0,
+                                   low_open=True) if "kelvin_per_count" in s else ds.kelvin_per_count),
+        netd=r.number(s["netd"], "camera.sensor.netd", low=0.0) if "netd" in s else ds.netd,
+        band_um=band,
+    )
+
+    bt = r.mapping(c.get("bomb_temperature", {}), "camera.bomb_temperature",
+                   tuple(_SCHEMA["camera"]["bomb_temperature"]))
+    db = BombTemperature()
+    model = bt.get("model", db.model)
+    if model not in TEMPERATURE_MODELS:
+        raise r.fail("camera.bomb_temperature.model", f"expected one of {', '.join(TEMPERATURE_MODELS)}; "
+                                                      f"{_found(model)}")
+    bomb = BombTemperature(
+        model=model,
+        initial=(r.number(bt["initial"], "camera.bomb_temperature.initial", low=1.0)
+                 if "initial" in bt else db.initial),
+        time_constant=(r.number(bt["time_constant"], "camera.bomb_temperature.time_constant", low=0.0,
+                                low_open=True) if "time_constant" in bt else db.time_constant),
+        emissivity=(r.number(bt["emissivity"], "camera.bomb_temperature.emissivity", low=0.0, high=1.0)
+                    if "emissivity" in bt else db.emissivity),
+    )
+    return Camera(position=position, camera_info=info, look_at=look_at, orientation=orientation, up=up,
+                  frame_rate=frame_rate, background_temperature=background, sensor=sensor, bomb_temperature=bomb)
+
+
+def camera_to_dict(camera: Camera) -> dict:
+    from ..observation.camera_info import camera_info_to_dict
+
+    out: dict[str, Any] = {"position": [float(v) for v in camera.position]}
+    if camera.look_at is not None:
+        out["look_at"] = [float(v) for v in camera.look_at]
+        out["up"] = [float(v) for v in camera.up]
+    else:
+        out["orientation"] = [float(v) for v in camera.orientation]
+    out["camera_info"] = camera_info_to_dict(camera.camera_info)  # inline: the dump is self-contained
+    out["frame_rate"] = float(camera.frame_rate)
+    out["background_temperature"] = float(camera.background_temperature)
+    s, b = camera.sensor, camera.bomb_temperature
+    out["sensor"] = {"encoding": s.encoding, "kelvin_per_count": float(s.kelvin_per_count),
+                     "netd": float(s.netd), "band_um": [float(v) for v in s.band_um]}
+    out["bomb_temperature"] = {"model": b.model, "initial": float(b.initial),
+                               "time_constant": float(b.time_constant), "emissivity": float(b.emissivity)}
+    return out
 
 
 def _explicit(r: _Reader, value: Any, ground_z: float) -> tuple[ExplicitParticle, ...]:
@@ -399,6 +586,8 @@ def scene_to_dict(scene: Scene) -> dict:
             for e in p.explicit
         ]}
     out["limits"] = {"max_events": int(scene.limits.max_events)}
+    if scene.camera is not None:
+        out["camera"] = camera_to_dict(scene.camera)
     return out
 
 
@@ -493,7 +682,8 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
         raise SceneError(f"{source}: empty scene file: expected a mapping of scene keys "
                          "(name, seed, gravity, ...); an empty mapping {} gives the Table 2 scene")
     data = _apply_to_dict(data, overrides, source)
-    return scene_from_dict(data, f"{source} (with overrides)" if overrides else source)
+    return scene_from_dict(data, f"{source} (with overrides)" if overrides else source,
+                           base_dir=Path(path).parent)
 
 
 def apply_overrides(scene: Scene, overrides: Sequence[str], source: str = "<scene>") -> Scene:
