@@ -1,0 +1,255 @@
+"""Virtual thermal camera: bombs as discs on a uniform background, mixed in in-band radiance.
+
+Band model. A pixel measures the in-band radiance L(T) = integral over the band [l1, l2] of Planck's
+B_lambda(T) (default LWIR 7.5-14 um, a microbolometer's band), taken as flat spectral response. The
+image is reported as brightness temperature T = L^-1(pixel radiance). L is tabulated once per band on
+a 0.5 K grid from 50 K to 4000 K (Simpson's rule over 400 wavelengths) and interpolated linearly both
+ways, so the round trip T -> L -> T is good to ~1e-3 K.
+
+Scene model. A pixel (c, r) covers [c - 1/2, c + 1/2] x [r - 1/2, r + 1/2]. A bomb is the projected disc
+(centre and radius from ``PinholeCamera``); its exact area of overlap with each pixel (closed form,
+no supersampling) gives the fraction f it covers. Bombs are composited far to near
+(painter's order): L <- (1 - f) L + f L_bomb, so a nearer bomb hides a farther one where it covers
+the pixel. L_bomb = eps L(T_bomb) + (1 - eps) L(T_bg) (grey body reflecting the background);
+the background is uniform at T_bg (sky / cold flank).
+
+Sensor model. White Gaussian noise of std NETD (K) on every pixel's brightness temperature, from a
+seeded ``numpy.random.Generator``; then the encoding: 16UC1 counts = round(T / kelvin_per_count)
+(offset 0 K, clipped to 0..65535) or 32FC1 kelvin.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .camera import PinholeCamera
+
+__all__ = ["BandModel", "ThermalRenderer", "disc_coverage", "encode", "decode", "band_model"]
+
+H_PLANCK = 6.62607015e-34
+C_LIGHT = 2.99792458e8
+K_BOLTZMANN = 1.380649e-23
+T_TABLE = np.arange(50.0, 4000.0 + 0.25, 0.5)
+
+
+class BandModel:
+    """In-band blackbody radiance L(T) (W m^-2 sr^-1) over ``band_um`` and its inverse, tabulated."""
+
+    def __init__(self, band_um=(7.5, 14.0), n_wavelengths: int = 401):
+        l1, l2 = (float(b) for b in band_um)
+        self.band_um = (l1, l2)
+        lam = np.linspace(l1, l2, n_wavelengths | 1) * 1e-6  # odd count for Simpson's rule
+        T = T_TABLE[:, None]
+        with np.errstate(over="ignore"):
+            b = 2 * H_PLANCK * C_LIGHT**2 / lam**5 / np.expm1(H_PLANCK * C_LIGHT / (lam * K_BOLTZMANN * T))
+        h = lam[1] - lam[0]
+        w = np.ones(lam.size)
+        w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+        self.T = T_TABLE
+        self.L = (b @ w) * h / 3.0
+        if not np.all(np.diff(self.L) > 0):
+            raise ValueError(f"band {band_um} um: in-band radiance is not increasing over {T_TABLE[0]}-{T_TABLE[-1]} K")
+
+    def radiance(self, T):
+        return np.interp(T, self.T, self.L)
+
+    def temperature(self, L):
+        return np.interp(L, self.L, self.T)
+
+
+_BANDS: dict[tuple[float, float], BandModel] = {}
+
+
+def band_model(band_um=(7.5, 14.0)) -> BandModel:
+    key = (float(band_um[0]), float(band_um[1]))
+    if key not in _BANDS:
+        _BANDS[key] = BandModel(key)
+    return _BANDS[key]
+
+
+# -- exact disc / pixel overlap ------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _g(x, h, r):
+    # integral of (sqrt(r^2 - x^2) - h) dx
+    return 0.5 * (x * math.sqrt(max(r * r - x * x, 0.0)) + r * r * math.asin(min(max(x / r, -1.0), 1.0))) - h * x
+
+
+@njit(cache=True, inline="always")
+def _above(x0, x1, h, r):
+    # area of the disc (centre 0, radius r) with x0 <= X <= x1 and Y >= h, for h >= 0
+    if h >= r:
+        return 0.0
+    s = math.sqrt(r * r - h * h)
+    a = min(max(x0, -s), s)
+    b = min(max(x1, -s), s)
+    return _g(b, h, r) - _g(a, h, r)
+
+
+@njit(cache=True, inline="always")
+def _up(x0, x1, h, r):
+    if h >= 0.0:
+        return _above(x0, x1, h, r)
+    return 2.0 * _above(x0, x1, 0.0, r) - _above(x0, x1, -h, r)
+
+
+@njit(cache=True)
+def _box_area(x0, x1, y0, y1, r):
+    """Area of the disc (centre 0, radius r) inside [x0, x1] x [y0, y1]."""
+    return max(_up(x0, x1, y0, r) - _up(x0, x1, y1, r), 0.0)
+
+
+@njit(cache=True)
+def _composite(L, touched, u, v, rad, Lb, order):
+    H, W = L.shape
+    for k in order:
+        uc, vc, r, lb = u[k], v[k], rad[k], Lb[k]
+        if not (r > 0.0) or not (uc == uc) or not (vc == vc):
+            continue
+        c0 = max(int(math.floor(uc - r + 0.5)), 0)
+        c1 = min(int(math.floor(uc + r + 0.5)), W - 1)
+        r0 = max(int(math.floor(vc - r + 0.5)), 0)
+        r1 = min(int(math.floor(vc + r + 0.5)), H - 1)
+        for row in range(r0, r1 + 1):
+            y0 = row - 0.5 - vc
+            for col in range(c0, c1 + 1):
+                x0 = col - 0.5 - uc
+                f = _box_area(x0, x0 + 1.0, y0, y0 + 1.0, r)
+                if f <= 0.0:
+                    continue
+                f = min(f, 1.0)
+                L[row, col] = (1.0 - f) * L[row, col] + f * lb
+                touched[row, col] = 1
+
+
+@njit(cache=True)
+def _coverage(H, W, u, v, r):
+    out = np.zeros((H, W))
+    c0 = max(int(math.floor(u - r + 0.5)), 0)
+    c1 = min(int(math.floor(u + r + 0.5)), W - 1)
+    r0 = max(int(math.floor(v - r + 0.5)), 0)
+    r1 = min(int(math.floor(v + r + 0.5)), H - 1)
+    for row in range(r0, r1 + 1):
+        for col in range(c0, c1 + 1):
+            out[row, col] = _box_area(col - 0.5 - u, col + 0.5 - u, row - 0.5 - v, row + 0.5 - v, r)
+    return out
+
+
+@njit(cache=True)
+def _brightness(L, touched, T_bg, L_table, T_table, out):
+    # out = brightness temperature: T_bg where no bomb touched, else the inverse band table (linear)
+    Lf, tf, of = L.ravel(), touched.ravel(), out.ravel()
+    n = L_table.size
+    for i in range(Lf.size):
+        if tf[i] == 0:
+            of[i] = T_bg
+            continue
+        x = Lf[i]
+        k = np.searchsorted(L_table, x)
+        if k <= 0:
+            of[i] = T_table[0]
+        elif k >= n:
+            of[i] = T_table[n - 1]
+        else:
+            a = (x - L_table[k - 1]) / (L_table[k] - L_table[k - 1])
+            of[i] = T_table[k - 1] + a * (T_table[k] - T_table[k - 1])
+
+
+@njit(cache=True)
+def _add_noise(out, rng, sigma):
+    f = out.ravel()
+    for i in range(f.size):
+        f[i] += sigma * rng.standard_normal()
+
+
+def disc_coverage(shape, u: float, v: float, r: float) -> np.ndarray:
+    """Fraction of each pixel of an image of ``shape`` covered by the disc (u, v, r) (px)."""
+    return _coverage(int(shape[0]), int(shape[1]), float(u), float(v), float(r))
+
+
+def encode(T: np.ndarray, encoding: str = "16UC1", kelvin_per_count: float = 0.04) -> np.ndarray:
+    """Brightness temperature (K) -> the sensor's encoding (16UC1 counts = round(T / scale), or 32FC1 K)."""
+    if encoding == "32FC1":
+        return np.asarray(T, dtype=np.float32)
+    if encoding == "16UC1":
+        return np.clip(np.rint(np.asarray(T) / kelvin_per_count), 0, 65535).astype(np.uint16)
+    raise ValueError(f"encoding must be 16UC1 or 32FC1, got {encoding!r}")
+
+
+def decode(image: np.ndarray, encoding: str = "16UC1", kelvin_per_count: float = 0.04) -> np.ndarray:
+    """The sensor's encoding -> brightness temperature (K, float64)."""
+    if encoding == "32FC1":
+        return np.asarray(image, dtype=np.float64)
+    if encoding == "16UC1":
+        return np.asarray(image, dtype=np.float64) * kelvin_per_count
+    raise ValueError(f"encoding must be 16UC1 or 32FC1, got {encoding!r}")
+
+
+class ThermalRenderer:
+    """Renders airborne bombs as seen by ``camera`` (see the module docstring for the models)."""
+
+    def __init__(self, camera: PinholeCamera, background_temperature: float = 290.0, netd: float = 0.05,
+                 encoding: str = "16UC1", kelvin_per_count: float = 0.04, band_um=(7.5, 14.0),
+                 emissivity: float = 1.0):
+        if encoding not in ("16UC1", "32FC1"):
+            raise ValueError(f"encoding must be 16UC1 or 32FC1, got {encoding!r}")
+        self.camera = camera
+        self.background_temperature = float(background_temperature)
+        self.netd = float(netd)
+        self.encoding = encoding
+        self.kelvin_per_count = float(kelvin_per_count)
+        self.emissivity = float(emissivity)
+        self.band = band_model(band_um)
+        self.background_radiance = float(self.band.radiance(self.background_temperature))
+
+    @classmethod
+    def from_scene(cls, camera) -> "ThermalRenderer":
+        """From a ``scene.Camera``."""
+        s = camera.sensor
+        return cls(PinholeCamera.from_scene(camera), camera.background_temperature, s.netd, s.encoding,
+                   s.kelvin_per_count, s.band_um, camera.bomb_temperature.emissivity)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.camera.height, self.camera.width)
+
+    def discs(self, positions, diameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pixel centres (N, 2), radii (N,) and depths (N,) of the bombs' discs."""
+        positions = np.asarray(positions, float).reshape(-1, 3)
+        uv, depth = self.camera.project(positions)
+        radius = self.camera.apparent_radius(0.5 * np.asarray(diameters, float), positions)
+        radius = np.where(depth > 0, radius, np.nan)
+        return uv, radius, depth
+
+    def radiance_image(self, positions, diameters, temperatures) -> tuple[np.ndarray, np.ndarray]:
+        """In-band radiance image (H, W) float64 and the mask of pixels any bomb touched."""
+        uv, radius, depth = self.discs(positions, diameters)
+        L = np.full(self.shape, self.background_radiance)
+        touched = np.zeros(self.shape, dtype=np.uint8)
+        if len(depth):
+            Lb = (self.emissivity * self.band.radiance(np.broadcast_to(temperatures, depth.shape))
+                  + (1.0 - self.emissivity) * self.background_radiance)
+            order = np.argsort(-np.where(depth > 0, depth, -np.inf), kind="stable")  # far to near
+            order = order[depth[order] > 0]
+            _composite(L, touched, np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]),
+                       np.ascontiguousarray(radius), np.ascontiguousarray(Lb, dtype=float), order)
+        return L, touched
+
+    def temperature_image(self, positions, diameters, temperatures,
+                          rng: np.random.Generator | None = None) -> np.ndarray:
+        """Brightness temperature (H, W) float32 (K); with ``rng``, NETD noise added."""
+        L, touched = self.radiance_image(positions, diameters, temperatures)
+        T = np.empty(self.shape, dtype=np.float32)
+        _brightness(L, touched, self.background_temperature, self.band.L, self.band.T, T)
+        if rng is not None and self.netd > 0:
+            _add_noise(T, rng, self.netd)  # rng.standard_normal() per pixel, in raster order
+        return T
+
+    def render(self, positions, diameters, temperatures, rng: np.random.Generator | None = None) -> np.ndarray:
+        """The encoded frame (uint16 counts for 16UC1, float32 K for 32FC1)."""
+        return encode(self.temperature_image(positions, diameters, temperatures, rng), self.encoding,
+                      self.kelvin_per_count)
+
+    def to_temperature(self, image: np.ndarray) -> np.ndarray:
+        return decode(image, self.encoding, self.kelvin_per_count)
