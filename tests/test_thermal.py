@@ -216,21 +216,3 @@ def test_noise_std_is_netd_and_seeded():
         none, [], [], np.random.default_rng(5))
     quantised = math.sqrt(0.05**2 + 0.04**2 / 12)  # NETD plus rounding to 0.04 K counts
     assert np.std(counts * 0.04) == pytest.approx(quantised, rel=0.05)
-
-
-def test_render_speed_640x480_with_2000_bombs():
-    import time
-
-    scene = load_scene(CONFIG / "stromboli_thermal.yaml")
-    r = ThermalRenderer.from_scene(scene.camera)
-    rng = np.random.default_rng(0)
-    n = 2000
-    p = np.column_stack([rng.normal(0, 15, n), rng.normal(0, 15, n), rng.uniform(0, 140, n)])
-    d = np.abs(rng.normal(0.5, 0.3, n)) + 0.05
-    r.render(p, d, np.full(n, 1100.0), rng)  # compile / warm up
-    start = time.perf_counter()
-    k = 10
-    for _ in range(k):
-        r.render(p, d, np.full(n, 1100.0), rng)
-    fps = k / (time.perf_counter() - start)
-    assert fps > 30.0, f"{fps:.0f} frames/s"

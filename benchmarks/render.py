@@ -1,0 +1,123 @@
+"""Thermal camera: render speed, tracking precision / recall against truth, and the issue-7 round trip.
+
+    .venv/bin/python benchmarks/render.py           # Table 2 scene (collisions off and on) + sparse scene, ~4 min
+    .venv/bin/python benchmarks/render.py --quick   # sparse scene only
+
+Scenes: config/stromboli_thermal.yaml (Table 2 seen by a FLIR-like 640x480, 30 Hz camera 450 m from
+the vent) with collisions off and on, and a sparse scene (5 bombs every 0.7 s, speed N(35, 6) m/s).
+Pipeline per frame: render (16UC1 with NETD noise) -> decode -> detect -> track; then fit every track
+of >= 15 points. Timings are single-threaded wall times on this machine. Writes
+benchmarks/results/render.json and render.md.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import ks_2samp
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from ballistic_sim.observation.detect import detect  # noqa: E402
+from ballistic_sim.observation.fit import fit_tracks, launch_tracks, speed_from_deposits  # noqa: E402
+from ballistic_sim.observation.frames import SimulatedObservation  # noqa: E402
+from ballistic_sim.observation.track import Tracker, score_tracks  # noqa: E402
+from ballistic_sim.physics.scene import apply_overrides, load_scene  # noqa: E402
+
+THERMAL = ROOT / "config" / "stromboli_thermal.yaml"
+SPARSE = ["seed=5", "bursts.interval.mean=0.7", "bursts.last_burst_time=6.0", "bursts.particles_per_burst.mean=5",
+          "particles.speed.mean=35", "particles.speed.sigma=6", "particles.diameter.mean=0.8",
+          "particles.diameter.sigma=0.2", "vent.offset_sigma=5"]
+
+
+def run(name: str, scene) -> dict:
+    obs = SimulatedObservation(scene)
+    rng = np.random.default_rng(0)
+    tracker, truth = Tracker(), []
+    t_render = t_detect = t_track = 0.0
+    airborne = []
+    frames = 0
+    for t in obs.frame_times():
+        truth_all = obs.truth(float(t))
+        a = time.perf_counter()
+        image = obs.render_truth(truth_all, rng)
+        b = time.perf_counter()
+        det = detect(obs.renderer.to_temperature(image), scene.camera.background_temperature)
+        c = time.perf_counter()
+        tracker.step(float(t), det)
+        d = time.perf_counter()
+        t_render, t_detect, t_track = t_render + b - a, t_detect + c - b, t_track + d - c
+        w, h = obs.camera.width, obs.camera.height
+        uv = truth_all.uv
+        inside = (truth_all.depth > 0) & (uv[:, 0] >= -0.5) & (uv[:, 0] < w - 0.5) & (uv[:, 1] >= -0.5) & (uv[:, 1] < h - 0.5)
+        truth.append((float(t), truth_all.ids[inside], uv[inside]))
+        airborne.append(len(truth_all.ids))
+        frames += 1
+    tracks = tracker.finish()
+    score = score_tracks(tracks, truth)
+    fits = fit_tracks(obs.camera, tracks, scene.gravity, min_points=15)
+    sel = launch_tracks(fits)
+    v_true = np.linalg.norm(obs.initial.velocity, axis=1)
+    v_fit = fits["launch_speed"][sel]
+    collided = obs.trajectories.n_collisions() > 0
+    return {
+        "scene": name, "bombs": len(v_true), "frames": frames, "collisions": bool(scene.collisions.enabled),
+        "airborne_mean": float(np.mean(airborne)), "airborne_max": int(np.max(airborne)),
+        "render_fps": frames / t_render, "detect_fps": frames / t_detect, "track_fps": frames / t_track,
+        "tracking": score,
+        "fitted_tracks": int(len(fits["track_id"])), "launch_tracks": int(sel.sum()),
+        "true_speed_mean": float(v_true.mean()), "true_speed_std": float(v_true.std()),
+        "track_speed_mean": float(v_fit.mean()) if len(v_fit) else float("nan"),
+        "track_speed_std": float(v_fit.std()) if len(v_fit) else float("nan"),
+        "track_speed_ks": float(ks_2samp(v_fit, v_true).statistic) if len(v_fit) else float("nan"),
+        "deposit_speed_mean": speed_from_deposits(scene, obs.deposits["distance"]),
+        "fraction_collided": float(collided.mean()),
+        "fraction_abrupt_tracks": float(fits["abrupt"].mean()) if len(fits["abrupt"]) else 0.0,
+        "true_max_height_mean": float(np.mean(obs.initial.velocity[:, 2] ** 2 / (2 * scene.gravity))),
+        "track_max_height_mean": float(np.mean(fits["max_height"][sel])) if sel.any() else float("nan"),
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    args = ap.parse_args(argv)
+    base = load_scene(THERMAL)
+    cases = [("sparse (collisions off)", apply_overrides(base, SPARSE + ["collisions.enabled=false"]))]
+    if not args.quick:
+        cases += [("Table 2 (collisions off)", apply_overrides(base, ["collisions.enabled=false"])),
+                  ("Table 2 (collisions on)", base)]
+    rows = []
+    for name, scene in cases:
+        print(f"{name} ...", flush=True)
+        rows.append(run(name, scene))
+        print(json.dumps(rows[-1], indent=1), flush=True)
+    meta = {"machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
+            "command": "benchmarks/render.py" + (" --quick" if args.quick else "")}
+    args.out.mkdir(parents=True, exist_ok=True)
+    name = "render_quick" if args.quick else "render"
+    (args.out / f"{name}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    lines = ["| scene | bombs | airborne mean/max | render fps | detect fps | track fps | precision | recall "
+             "| tracks/bomb | launch speed true / tracks / deposits (m/s) | KS tracks | abrupt tracks | collided |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        s = r["tracking"]
+        lines.append(f"| {r['scene']} | {r['bombs']} | {r['airborne_mean']:.0f} / {r['airborne_max']} | "
+                     f"{r['render_fps']:.0f} | {r['detect_fps']:.0f} | {r['track_fps']:.0f} | {s['precision']:.3f} | "
+                     f"{s['recall']:.3f} | {s['tracks_per_bomb']:.2f} | {r['true_speed_mean']:.1f} / "
+                     f"{r['track_speed_mean']:.1f} / {r['deposit_speed_mean']:.1f} | {r['track_speed_ks']:.3f} | "
+                     f"{r['fraction_abrupt_tracks']:.3f} | {r['fraction_collided']:.3f} |")
+    (args.out / f"{name}.md").write_text(f"Measured by `{meta['command']}` on {meta['machine']}.\n\n" + "\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,20 @@
+image_width: 320
+image_height: 240
+camera_name: flir_640x480_roi
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [1443.4, 0.0, 159.5, 0.0, 1443.4, -0.5, 0.0, 0.0, 1.0]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [0.0, 0.0, 0.0, 0.0, 0.0]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+projection_matrix:
+  rows: 3
+  cols: 4
+  data: [1443.4, 0.0, 159.5, 0.0, 0.0, 1443.4, -0.5, 0.0, 0.0, 0.0, 1.0, 0.0]
