@@ -84,12 +84,36 @@ def run(name: str, scene) -> dict:
     }
 
 
+def render_speed(scene, t0: float = 8.0, t1: float = 9.0, repeat: int = 5) -> dict:
+    """Frames/s of ``render`` (16UC1 with noise) on the busiest second of the Table 2 scene:
+    every frame in [t0, t1] rendered ``repeat`` times; the median per-frame time."""
+    obs = SimulatedObservation(scene)
+    truths = [obs.truth(float(t)) for t in obs.frame_times(t0, t1)]
+    rng = np.random.default_rng(0)
+    obs.render_truth(truths[0], rng)  # warm up (numba cache)
+    times = []
+    for truth in truths:
+        for _ in range(repeat):
+            a = time.perf_counter()
+            obs.render_truth(truth, rng)
+            times.append(time.perf_counter() - a)
+    n = [len(tr.ids) for tr in truths]
+    return {"frames": len(truths), "airborne_mean": float(np.mean(n)), "airborne_max": int(np.max(n)),
+            "ms_per_frame_median": 1e3 * float(np.median(times)), "fps": 1.0 / float(np.median(times)),
+            "resolution": [obs.camera.width, obs.camera.height]}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--speed-only", action="store_true", help="only the render speed on Table 2 states")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = ap.parse_args(argv)
     base = load_scene(THERMAL)
+    speed = render_speed(base)
+    print("render speed:", json.dumps(speed), flush=True)
+    if args.speed_only:
+        return 0
     cases = [("sparse (collisions off)", apply_overrides(base, SPARSE + ["collisions.enabled=false"]))]
     if not args.quick:
         cases += [("Table 2 (collisions off)", apply_overrides(base, ["collisions.enabled=false"])),
@@ -103,7 +127,8 @@ def main(argv=None) -> int:
             "command": "benchmarks/render.py" + (" --quick" if args.quick else "")}
     args.out.mkdir(parents=True, exist_ok=True)
     name = "render_quick" if args.quick else "render"
-    (args.out / f"{name}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    (args.out / f"{name}.json").write_text(json.dumps({"meta": meta, "render_speed": speed, "rows": rows},
+                                                      indent=1))
     lines = ["| scene | bombs | airborne mean/max | render fps | detect fps | track fps | precision | recall "
              "| tracks/bomb | launch speed true / tracks / deposits (m/s) | KS tracks | abrupt tracks | collided |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -114,7 +139,10 @@ def main(argv=None) -> int:
                      f"{s['recall']:.3f} | {s['tracks_per_bomb']:.2f} | {r['true_speed_mean']:.1f} / "
                      f"{r['track_speed_mean']:.1f} / {r['deposit_speed_mean']:.1f} | {r['track_speed_ks']:.3f} | "
                      f"{r['fraction_abrupt_tracks']:.3f} | {r['fraction_collided']:.3f} |")
-    (args.out / f"{name}.md").write_text(f"Measured by `{meta['command']}` on {meta['machine']}.\n\n" + "\n".join(lines) + "\n")
+    head = (f"Measured by `{meta['command']}` on {meta['machine']}.\n\nRender speed, 640x480 16UC1 with noise, "
+            f"Table 2 states at 8-9 s ({speed['airborne_mean']:.0f} airborne on average, {speed['airborne_max']} "
+            f"at most): {speed['fps']:.0f} frames/s ({speed['ms_per_frame_median']:.1f} ms per frame, median).\n\n")
+    (args.out / f"{name}.md").write_text(head + "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

@@ -179,5 +179,5 @@ def test_deposit_inversion_is_biased_by_collisions():
     off = speed_from_deposits(scene, simulate(scene, collisions=False).deposits["distance"])
     on = speed_from_deposits(scene, simulate(scene, collisions=True).deposits["distance"])
     print(f"deposit inversion (true mean 40 m/s): collisions off {off:.1f}, on {on:.1f} m/s")
-    assert off == pytest.approx(40.0, rel=0.06)
+    assert off == pytest.approx(40.0, rel=0.03)
     assert on > 1.2 * 40.0

@@ -183,14 +183,15 @@ def launch_tracks(fits: dict, max_start_height: float = 30.0, max_rms: float = 2
     return (fits["z_start"] <= max_start_height) & (fits["vz_start"] > 0) & (fits["rms"] <= max_rms)
 
 
-def speed_from_deposits(scene, distances, statistic=np.median, seed: int = 0, low: float = 1.0,
-                        high: float = 300.0) -> float:
+def speed_from_deposits(scene, distances, statistic=np.median, seed: int = 1000, replicas: int = 8,
+                        low: float = 1.0, high: float = 300.0) -> float:
     """Mean launch speed inferred from deposit distances with the collision-free ballistic model.
 
     The classic inversion: the scene's other parameters (spread of speed, inclination, vent) are
     taken as known, and the mean speed is the one whose collision-free deposits (exact parabolas from
     the ejection points to the ground, same random draws for every trial speed) have the observed
-    ``statistic`` of distance from the vent. Collisions push deposits out (Tsunematsu et al. 2014),
+    ``statistic`` of distance from the vent (the model pools ``replicas`` eruptions drawn with seeds
+    ``seed``, ``seed + 1``, ..., so its own sampling noise is small). Collisions push deposits out (Tsunematsu et al. 2014),
     so applied to a colliding eruption this overestimates the launch speed.
     """
     from dataclasses import replace
@@ -204,13 +205,16 @@ def speed_from_deposits(scene, distances, statistic=np.median, seed: int = 0, lo
 
     def modelled(mean: float) -> float:
         s = replace(scene, particles=replace(scene.particles, speed=Normal(mean, sigma)))
-        init = sample(s, seed)
-        t = time_to_ground(init.position[:, 2], init.velocity[:, 2], scene.ground.z, scene.gravity)
-        xy = init.position[:, :2] + init.velocity[:, :2] * t[:, None]
-        return float(statistic(np.hypot(xy[:, 0], xy[:, 1])))
+        d = []
+        for k in range(replicas):
+            init = sample(s, seed + k)
+            t = time_to_ground(init.position[:, 2], init.velocity[:, 2], scene.ground.z, scene.gravity)
+            xy = init.position[:, :2] + init.velocity[:, :2] * t[:, None]
+            d.append(np.hypot(xy[:, 0], xy[:, 1]))
+        return float(statistic(np.concatenate(d)))
 
     lo, hi = low, high
-    for _ in range(50):
+    for _ in range(40):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if modelled(mid) < target else (lo, mid)
     return 0.5 * (lo + hi)
