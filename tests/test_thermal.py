@@ -216,3 +216,51 @@ def test_noise_std_is_netd_and_seeded():
         none, [], [], np.random.default_rng(5))
     quantised = math.sqrt(0.05**2 + 0.04**2 / 12)  # NETD plus rounding to 0.04 K counts
     assert np.std(counts * 0.04) == pytest.approx(quantised, rel=0.05)
+
+
+# --- simulated frames ---------------------------------------------------------------------------------
+
+def small_thermal_scene(*extra):
+    return apply_overrides(load_scene(CONFIG / "stromboli_thermal.yaml"), [
+        "bursts.last_burst_time=1.0", "bursts.particles_per_burst.mean=20", *extra])  # 200 bombs, 5 collisions
+
+
+def test_trajectories_agree_between_engines_and_with_the_engine_state():
+    from ballistic_sim.observation.frames import SimulatedObservation
+    from ballistic_sim.physics.engine import Engine, EngineConfig
+    from ballistic_sim.physics.sampling import sample
+
+    scene = small_thermal_scene()
+    a = SimulatedObservation(scene, engine="compiled").trajectories
+    b = SimulatedObservation(scene, engine="python").trajectories
+    assert a.n_collisions().sum() > 0  # the comparison covers collisions
+    engine = Engine(sample(scene), EngineConfig.from_scene(scene))
+    for t in (0.05, 0.5, 2.0, 5.0, 7.3):
+        while engine.next_event_time() <= t:
+            engine.step()
+        ids, p, _ = engine.airborne_state(t)
+        for tr in (a, b):
+            i2, p2, _ = tr.state(t)
+            assert np.array_equal(np.sort(i2), ids)
+            assert p2[np.argsort(i2)] == pytest.approx(p, abs=1e-9)
+
+
+def test_frames_on_the_camera_grid_with_truth_and_cooling():
+    from ballistic_sim.observation.frames import SimulatedObservation, bomb_temperatures
+
+    scene = small_thermal_scene()
+    obs = SimulatedObservation(scene)
+    times = obs.frame_times()
+    assert times[0] == 0.0 and np.diff(times) == pytest.approx(1 / 30.0)
+    frames = list(obs.frames(1.0, 1.2))
+    assert [f.index for f in frames] == [30, 31, 32, 33, 34, 35, 36]  # 1.2 s is on the grid: included
+    f = frames[0]
+    assert f.image.dtype == np.uint16 and f.image.shape == (480, 640) and len(f.truth.ids) > 0
+    centre = f.image[np.rint(f.truth.uv[:, 1]).astype(int), np.rint(f.truth.uv[:, 0]).astype(int)] * 0.04
+    assert np.mean(centre > 300.0) > 0.9  # visible bombs are hot in the image (a few hide behind others)
+    cam = scene.camera
+    ids = np.arange(len(obs.initial))
+    T = bomb_temperatures(cam, obs.initial, ids, obs.initial.t_eject + 30.0 * obs.initial.diameter)
+    assert T == pytest.approx(290.0 + (1300.0 - 290.0) * np.exp(-0.5))  # age = time_constant * D / 2
+    const = apply_overrides(scene, ["camera.bomb_temperature.model=constant"]).camera
+    assert np.all(bomb_temperatures(const, obs.initial, ids, 5.0) == 1300.0)
