@@ -14,7 +14,9 @@ the pixel. L_bomb = eps L(T_bomb) + (1 - eps) L(T_bg) (grey body reflecting the 
 the background is uniform at T_bg (sky / cold flank).
 
 Sensor model. White Gaussian noise of std NETD (K) on every pixel's brightness temperature, from a
-seeded ``numpy.random.Generator``; then the encoding: 16UC1 counts = round(T / kelvin_per_count)
+seeded ``numpy.random.Generator``: 16 random bits per pixel pick one of 65536 equiprobable normal
+quantiles (inverse CDF; tails cut at 4.3 sigma), four pixels per 64-bit draw, which is ~5x cheaper
+than a normal draw per pixel; then the encoding: 16UC1 counts = round(T / kelvin_per_count)
 (offset 0 K, clipped to 0..65535) or 32FC1 kelvin.
 """
 from __future__ import annotations
@@ -111,14 +113,25 @@ def _composite(L, touched, u, v, rad, Lb, order):
         c1 = min(int(math.floor(uc + r + 0.5)), W - 1)
         r0 = max(int(math.floor(vc - r + 0.5)), 0)
         r1 = min(int(math.floor(vc + r + 0.5)), H - 1)
+        r2 = r * r
         for row in range(r0, r1 + 1):
             y0 = row - 0.5 - vc
             for col in range(c0, c1 + 1):
                 x0 = col - 0.5 - uc
-                f = _box_area(x0, x0 + 1.0, y0, y0 + 1.0, r)
-                if f <= 0.0:
+                # nearest and farthest points of the pixel from the centre: skip the closed form
+                # for pixels wholly outside or inside the disc
+                nx = max(x0, min(0.0, x0 + 1.0))
+                ny = max(y0, min(0.0, y0 + 1.0))
+                if nx * nx + ny * ny >= r2:
                     continue
-                f = min(f, 1.0)
+                fx = max(abs(x0), abs(x0 + 1.0))
+                fy = max(abs(y0), abs(y0 + 1.0))
+                if fx * fx + fy * fy <= r2:
+                    f = 1.0
+                else:
+                    f = min(_box_area(x0, x0 + 1.0, y0, y0 + 1.0, r), 1.0)
+                    if f <= 0.0:
+                        continue
                 L[row, col] = (1.0 - f) * L[row, col] + f * lb
                 touched[row, col] = 1
 
@@ -136,31 +149,50 @@ def _coverage(H, W, u, v, r):
     return out
 
 
+def _normal_quantiles() -> np.ndarray:
+    from scipy.special import ndtri
+
+    q = ndtri((np.arange(65536) + 0.5) / 65536)
+    return (q / q.std()).astype(np.float32)  # unit variance exactly
+
+
+NORMAL_QUANTILES = _normal_quantiles()
+
+
+def noise_bits(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Random 64-bit words for ``n`` pixels (16 bits each)."""
+    return rng.bit_generator.random_raw((n + 3) // 4)
+
+
 @njit(cache=True)
-def _brightness(L, touched, T_bg, L_table, T_table, out):
-    # out = brightness temperature: T_bg where no bomb touched, else the inverse band table (linear)
-    Lf, tf, of = L.ravel(), touched.ravel(), out.ravel()
+def _finish(L, touched, T_bg, L_table, T_table, bits, quantiles, sigma, scale, out_T, out_counts):
+    """Brightness temperature, noise and (when ``out_counts`` has pixels) 16UC1 counts, in one pass."""
+    Lf, tf = L.ravel(), touched.ravel()
+    of, oc = out_T.ravel(), out_counts.ravel()
     n = L_table.size
+    noisy = bits.size > 0
+    counts = oc.size > 0
+    inv = 1.0 / scale
     for i in range(Lf.size):
         if tf[i] == 0:
-            of[i] = T_bg
-            continue
-        x = Lf[i]
-        k = np.searchsorted(L_table, x)
-        if k <= 0:
-            of[i] = T_table[0]
-        elif k >= n:
-            of[i] = T_table[n - 1]
+            T = T_bg
         else:
-            a = (x - L_table[k - 1]) / (L_table[k] - L_table[k - 1])
-            of[i] = T_table[k - 1] + a * (T_table[k] - T_table[k - 1])
-
-
-@njit(cache=True)
-def _add_noise(out, rng, sigma):
-    f = out.ravel()
-    for i in range(f.size):
-        f[i] += sigma * rng.standard_normal()
+            x = Lf[i]
+            k = np.searchsorted(L_table, x)
+            if k <= 0:
+                T = T_table[0]
+            elif k >= n:
+                T = T_table[n - 1]
+            else:
+                a = (x - L_table[k - 1]) / (L_table[k] - L_table[k - 1])
+                T = T_table[k - 1] + a * (T_table[k] - T_table[k - 1])
+        if noisy:
+            T += sigma * quantiles[(bits[i >> 2] >> np.uint64(16 * (i & 3))) & np.uint64(0xFFFF)]
+        if counts:
+            c = math.floor(T * inv + 0.5)
+            oc[i] = 0 if c < 0 else (65535 if c > 65535 else c)
+        else:
+            of[i] = T
 
 
 def disc_coverage(shape, u: float, v: float, r: float) -> np.ndarray:
@@ -239,15 +271,21 @@ class ThermalRenderer:
     def temperature_image(self, positions, diameters, temperatures,
                           rng: np.random.Generator | None = None) -> np.ndarray:
         """Brightness temperature (H, W) float32 (K); with ``rng``, NETD noise added."""
+        return self._finish(positions, diameters, temperatures, rng, counts=False)
+
+    def _finish(self, positions, diameters, temperatures, rng, counts: bool) -> np.ndarray:
         L, touched = self.radiance_image(positions, diameters, temperatures)
-        T = np.empty(self.shape, dtype=np.float32)
-        _brightness(L, touched, self.background_temperature, self.band.L, self.band.T, T)
-        if rng is not None and self.netd > 0:
-            _add_noise(T, rng, self.netd)  # rng.standard_normal() per pixel, in raster order
-        return T
+        bits = (noise_bits(rng, L.size) if rng is not None and self.netd > 0 else np.zeros(0, np.uint64))
+        T = np.empty(self.shape if not counts else (0, 0), dtype=np.float32)
+        C = np.empty(self.shape if counts else (0, 0), dtype=np.uint16)
+        _finish(L, touched, self.background_temperature, self.band.L, self.band.T, bits, NORMAL_QUANTILES,
+                self.netd, self.kelvin_per_count, T, C)
+        return C if counts else T
 
     def render(self, positions, diameters, temperatures, rng: np.random.Generator | None = None) -> np.ndarray:
         """The encoded frame (uint16 counts for 16UC1, float32 K for 32FC1)."""
+        if self.encoding == "16UC1":  # fused: the same values as encode(temperature_image(...)) up to rounding
+            return self._finish(positions, diameters, temperatures, rng, counts=True)
         return encode(self.temperature_image(positions, diameters, temperatures, rng), self.encoding,
                       self.kelvin_per_count)
 
