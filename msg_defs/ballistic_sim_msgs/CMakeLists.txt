@@ -11,6 +11,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Collision.msg"
   "msg/Deposit.msg"
   "msg/EruptionStatus.msg"
+  "msg/TrackPoint.msg"
+  "msg/Tracks.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 
