@@ -218,3 +218,33 @@ def test_replay_republishes_with_clock(offline):
     assert stamps == sorted(stamps) and clock[-1] == pytest.approx(max(stamps + [to_seconds(c.header.stamp) for c in
                                                                                 got["collisions"]]))
     assert elapsed > 0.8 * span / rate, "paced by the log times"
+
+
+def test_thermal_camera_topics_through_the_node(tmp_path):
+    """The node publishes the camera's frames in sim time; recorded over DDS they equal the offline ones."""
+    from ballistic_sim.config_files import resolve_scene_path
+    from ballistic_sim.physics.scene import load_scene
+
+    scene = load_scene(resolve_scene_path("stromboli_thermal"), ["bursts.last_burst_time=0.3"])
+    scene_path = tmp_path / "thermal.yaml"
+    dump_scene(scene, scene_path)
+    offline_path = tmp_path / "offline.mcap"
+    record_offline(StreamConfig(scene=scene, seed=scene.seed, state_rate=STATE_RATE), offline_path)
+    out = tmp_path / "recorded.mcap"
+    rec = recorder(["-o", str(out), "--stop-when-finished"])
+    # 4x real time: at full speed 600 kB frames outrun the DDS transport here and the keep-last streams
+    # (/clock, states) start to drop; the event topics are keep-all and never do
+    node = eruption(scene_path, rtf=4.0)
+    try:
+        node_out = node.communicate(timeout=120)[0]
+        rec_out = rec.communicate(timeout=60)[0]
+    finally:
+        for p in (node, rec):
+            if p.poll() is None:
+                p.kill()
+    assert node.returncode == 0 and rec.returncode == 0, node_out + rec_out
+    got, want = decoded(out), decoded(offline_path)
+    assert len(want[topics.THERMAL_IMAGE.name]) == len(want[topics.THERMAL_INFO.name]) > 0
+    assert {k: len(v) for k, v in got.items()} == {k: len(v) for k, v in want.items()}
+    for topic in want:
+        assert got[topic] == want[topic], topic

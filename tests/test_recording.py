@@ -67,7 +67,8 @@ def test_the_file_is_what_rosbag2_writes(recorded):
     for schema in summary.schemas.values():
         assert schema.data.decode() == full_text(schema.name)
     channels = {c.topic: c for c in summary.channels.values()}
-    assert set(channels) == {t.name for t in topics.ERUPTION_TOPICS if t.deterministic}
+    assert set(channels) == {t.name for t in topics.ERUPTION_TOPICS if t.deterministic} - {
+        topics.THERMAL_IMAGE.name, topics.THERMAL_INFO.name}  # no camera in this scene
     for topic, ch in channels.items():
         assert ch.message_encoding == "cdr"
         profiles = yaml.safe_load(ch.metadata["offered_qos_profiles"])
@@ -304,3 +305,36 @@ def test_rerun_opens_the_mcap_itself(recorded, tmp_path):
     assert convert.returncode == 0, convert.stderr
     verify = subprocess.run([rerun, "rrd", "verify", str(out)], capture_output=True, text=True, timeout=120)
     assert verify.returncode == 0, verify.stdout + verify.stderr
+
+
+def test_thermal_frames_are_recorded_and_shown_in_rerun(tmp_path, capsys):
+    """A scene with a camera: /thermal/image_raw + camera_info at the frame rate, the frames exactly those
+    of the observation library's SimulatedObservation, and a thermal image stream in Rerun."""
+    import rerun.chunk as rrc
+
+    from ballistic_sim.config_files import resolve_scene_path
+    from ballistic_sim.observation.frames import SimulatedObservation
+    from ballistic_sim.physics.scene import load_scene
+    from ballistic_sim.ros.conversions import image_to_array
+
+    scene = load_scene(resolve_scene_path("stromboli_thermal"), ["bursts.last_burst_time=0.3"])
+    path = tmp_path / "thermal.mcap"
+    record_offline(StreamConfig(scene=scene, seed=scene.seed, state_rate=10.0, marker_rate=5.0), path)
+    with Recording(path) as rec:
+        images = [deserialize_message(m.data, topics.THERMAL_IMAGE.type)
+                  for m in rec.messages([topics.THERMAL_IMAGE.name])]
+        infos = [deserialize_message(m.data, topics.THERMAL_INFO.type)
+                 for m in rec.messages([topics.THERMAL_INFO.name])]
+    reference = list(SimulatedObservation(scene, engine="python").frames())
+    assert len(images) == len(infos) == len(reference) > 0
+    for msg, info, frame in zip(images, infos, reference):
+        assert msg.encoding == "16UC1" and msg.step == 2 * msg.width
+        assert msg.header.stamp == info.header.stamp and msg.header.stamp.nanosec == round(frame.t * 1e9) % 10**9
+        assert np.array_equal(image_to_array(msg), frame.image)
+        assert tuple(info.k) == scene.camera.camera_info.K and info.width == scene.camera.camera_info.width
+    out = tmp_path / "thermal.rrd"
+    rc, _, err = run_main(["rerun", str(path), "-o", str(out)], capsys)
+    assert rc == 0, err
+    rows = sum(c.num_rows for c in rrc.RrdReader(out).store().stream()
+               if str(c.entity_path) == "/thermal/thermal_image_raw")
+    assert rows == len(images)

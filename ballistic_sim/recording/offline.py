@@ -37,11 +37,10 @@ class OfflineResult:
 def record_offline(config: StreamConfig, path, compression: str = "zstd") -> OfflineResult:
     start = time.perf_counter()
     stream = EruptionStream(config)
-    published = [t for t in topics.ERUPTION_TOPICS if t.deterministic and (t is not topics.CLOCK or config.publish_clock)]
     with BagWriter(path, compression) as bag:
-        for topic in published:
-            bag.add_topic(topic.name, topic.type_name, [topic.qos])
         for t, topic, msg in stream.messages():
+            if not bag.has_topic(topic.name):  # channels as the recorder makes them: at the first message
+                bag.add_topic(topic.name, topic.type_name, [topic.qos])
             if topic is topics.SCENE:
                 bag.add_metadata("ballistic_sim", recording_metadata(config, msg.data, "offline"))
             bag.write(topic.name, stamp_ns(t), serialize_message(msg))

@@ -176,11 +176,14 @@ def _log_static(rec, c: _Collected) -> None:
 
 
 def _log_images(rec, c: _Collected) -> None:
+    """Frames as depth images with a colormap; `meter` makes the viewer read the values in kelvin."""
+    sensor = ((c.scene or {}).get("camera") or {}).get("sensor") or {}
     for topic, frames in c.images.items():
         entity = "thermal/" + topic.strip("/").replace("/", "_")
         for t, frame in frames:
+            per_kelvin = 1.0 / float(sensor.get("kelvin_per_count", 0.04)) if frame.dtype == np.uint16 else 1.0
             rec.set_time(TIMELINE, duration=t)
-            rec.log(entity, rr.DepthImage(frame, colormap="inferno"))
+            rec.log(entity, rr.DepthImage(frame, meter=per_kelvin, colormap="inferno"))
 
 
 def export_rrd(mcap_path, rrd_path=None, spawn: bool = False, connect: str | None = None) -> dict:

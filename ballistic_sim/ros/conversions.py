@@ -7,7 +7,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Vector3
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import PointCloud2, PointField
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -119,6 +119,33 @@ def point_cloud(tick: StateTick, initial: InitialState, n_collisions: np.ndarray
 def cloud_to_array(msg: PointCloud2) -> np.ndarray:
     """Inverse of point_cloud, for subscribers and tests."""
     return np.frombuffer(bytes(msg.data), dtype=CLOUD_DTYPE, count=msg.width * msg.height)
+
+
+# -- thermal camera ---------------------------------------------------------------------------------
+THERMAL_FRAME_ID = "thermal_optical"  # the camera's optical frame (z forward, x right, y down)
+
+
+def image_msg(t: float, image: np.ndarray, encoding: str, frame_id: str = THERMAL_FRAME_ID) -> Image:
+    """A 16UC1 (counts) or 32FC1 (kelvin) frame; little-endian, rows contiguous."""
+    image = np.ascontiguousarray(image, dtype=np.uint16 if encoding == "16UC1" else np.float32)
+    h, w = image.shape
+    msg = Image(header=header(t, frame_id), height=h, width=w, encoding=encoding, is_bigendian=0,
+                step=w * image.itemsize)
+    msg.data = image.tobytes()
+    return msg
+
+
+def camera_info_msg(t: float, info, frame_id: str = THERMAL_FRAME_ID) -> CameraInfo:
+    """sensor_msgs/CameraInfo from an observation.camera_info.CameraInfo."""
+    return CameraInfo(header=header(t, frame_id), height=info.height, width=info.width,
+                      distortion_model=info.distortion_model, d=[float(x) for x in info.D],
+                      k=[float(x) for x in info.K], r=[float(x) for x in info.R], p=[float(x) for x in info.P])
+
+
+def image_to_array(msg: Image) -> np.ndarray:
+    """Inverse of image_msg, for subscribers and tests."""
+    dtype = {"16UC1": np.uint16, "mono16": np.uint16, "32FC1": np.float32, "mono8": np.uint8}[msg.encoding]
+    return np.frombuffer(bytes(msg.data), dtype=dtype).reshape(msg.height, msg.width)
 
 
 # -- markers ----------------------------------------------------------------------------------------

@@ -54,7 +54,6 @@ class RecorderNode(Node):
         self._latest_ns: int | None = None
         self._seq = itertools.count()
         self._final_status: EruptionStatus | None = None
-        self._quiet_since = time.monotonic()
         self._topics = {t.name: t for t in selected}
         for t in selected:
             self.create_subscription(t.type, t.name, self._callback(t), _request_qos(t), raw=True)
@@ -63,7 +62,6 @@ class RecorderNode(Node):
     def _callback(self, topic: topics.Topic):
         def on_message(data: bytes) -> None:
             now = time.monotonic()
-            self._quiet_since = now
             self.received[topic.name] += 1
             if not self.bag.has_topic(topic.name):
                 offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic.name)] or [topic.qos]
@@ -102,7 +100,9 @@ class RecorderNode(Node):
             log_ns, _, name, data, _ = heapq.heappop(self._pending)
             self.bag.write(name, log_ns, data)
         if self.stop_when_finished and self._final_status is not None and self._all_events_in():
-            if time.monotonic() - self._quiet_since > self.window_s:
+            # the eruption node exits only once every reliable subscriber acknowledged all it sent:
+            # its publishers vanishing from the graph means everything is here
+            if not any(self.count_publishers(name) for name in self._topics):
                 self.done = True
 
     def _all_events_in(self) -> bool:
@@ -128,7 +128,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--compression", choices=sorted(COMPRESSIONS), default="zstd", help="chunk compression")
     p.add_argument("--rrd", default=None, metavar="FILE.rrd", help="also convert the recording to a Rerun file")
     p.add_argument("--stop-when-finished", action="store_true",
-                   help="stop once the eruption node reports the end and every event has arrived")
+                   help="stop once the eruption node reported the end and has left (it leaves only after "
+                        "every reliable subscriber acknowledged all it published)")
     p.add_argument("--reorder-window", type=float, default=0.5, metavar="S",
                    help="wall seconds a message may wait for earlier-stamped ones on other topics")
     args = p.parse_args(argv)

@@ -8,6 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Iterator
 
+import numpy as np
+
 from std_msgs.msg import String
 
 from ..physics.engine import BurstEvent, CollisionEvent, DepositEvent, Engine, EngineConfig
@@ -33,6 +35,36 @@ class StreamConfig:
         return as_run(self.scene, self.seed, self.collisions)
 
 
+class _ThermalCamera:
+    """Frames of the scene's camera on the sim-time grid origin + k / frame_rate, rendered from the
+    engine's exact state (the same frames as observation.frames.SimulatedObservation)."""
+
+    def __init__(self, scene: Scene, initial, seed: int, origin: float):
+        from ..observation.frames import bomb_temperatures
+        from ..observation.thermal import ThermalRenderer
+
+        self.camera = scene.camera
+        self.initial = initial
+        self.renderer = ThermalRenderer.from_scene(scene.camera)
+        self.temperatures = bomb_temperatures
+        self.rng = np.random.default_rng(seed)
+        self.origin = origin
+        self.k = 0
+
+    @property
+    def next_time(self) -> float:
+        return self.origin + self.k / self.camera.frame_rate
+
+    def frame(self, engine) -> list:
+        t = self.next_time
+        self.k += 1
+        ids, p, _ = engine.airborne_state(t)
+        temps = self.temperatures(self.camera, self.initial, ids, t)
+        image = self.renderer.render(p, self.initial.diameter[ids], temps, self.rng)
+        return [(t, topics.THERMAL_IMAGE, conv.image_msg(t, image, self.camera.sensor.encoding)),
+                (t, topics.THERMAL_INFO, conv.camera_info_msg(t, self.camera.camera_info))]
+
+
 class EruptionStream:
     """Messages of one eruption, item by item. ``counts`` and ``engine`` describe the progress so far."""
 
@@ -44,13 +76,22 @@ class EruptionStream:
         self.markers = conv.MarkerBook(self.initial, config.frame_id)
         self._marker_every = max(1, round(config.state_rate / config.marker_rate))
         self.counts = {"bursts": 0, "collisions": 0, "deposits": 0}
+        self.thermal = (_ThermalCamera(config.scene, self.initial, config.seed, self.engine.origin)
+                        if config.scene.camera is not None else None)
+
+    def _frame_due(self) -> bool:
+        """A frame at t is due once every item at or before t is out; the last one at the last event."""
+        if self.thermal is None:
+            return False
+        t, t_item = self.thermal.next_time, self.timeline.peek_time()
+        return t < t_item if t_item != np.inf else t <= self.timeline.last_time
 
     @property
     def done(self) -> bool:
-        return self.timeline.done
+        return self.timeline.done and not self._frame_due()
 
     def peek_time(self) -> float:
-        return self.timeline.peek_time()
+        return self.thermal.next_time if self._frame_due() else self.timeline.peek_time()
 
     def scene_message(self) -> tuple[float, topics.Topic, String]:
         """The resolved scene as YAML, latched at the start of the eruption."""
@@ -58,10 +99,14 @@ class EruptionStream:
 
     def next(self) -> list[tuple[float, topics.Topic, object]]:
         """The messages of the next timeline item ([] when the eruption is over)."""
+        c = self.config
+        if self._frame_due():
+            frame = self.thermal.frame(self.engine)
+            t = frame[0][0]
+            return ([(t, topics.CLOCK, conv.clock(t))] if c.publish_clock else []) + frame
         item = self.timeline.next()
         if item is None:
             return []
-        c = self.config
         out = [(item.t, topics.CLOCK, conv.clock(item.t))] if c.publish_clock else []
         if isinstance(item, StateTick):
             n_col = self.engine.n_collisions

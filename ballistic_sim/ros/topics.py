@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
@@ -20,7 +20,7 @@ EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPo
 # Late joiners (RViz, the recorder) get the last value.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # High-rate state: reliable with a history deep enough for a recorder to keep up at full speed.
-STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @dataclass(frozen=True)
@@ -45,8 +45,12 @@ BURSTS = Topic("/eruption/bursts", Burst, EVENT_QOS)
 COLLISIONS = Topic("/eruption/collisions", Collision, EVENT_QOS)
 DEPOSITS = Topic("/eruption/deposits", Deposit, EVENT_QOS)
 STATUS = Topic("/eruption/status", EruptionStatus, LATCHED_QOS, deterministic=False)
+# only when the scene has a camera section: its frames at the camera's rate, in sim time
+THERMAL_IMAGE = Topic("/thermal/image_raw", Image, STREAM_QOS)
+THERMAL_INFO = Topic("/thermal/camera_info", CameraInfo, STREAM_QOS)
 
-ERUPTION_TOPICS = (CLOCK, SCENE, PARTICLES, MARKERS, BURSTS, COLLISIONS, DEPOSITS, STATUS)
+ERUPTION_TOPICS = (CLOCK, SCENE, PARTICLES, MARKERS, BURSTS, COLLISIONS, DEPOSITS, STATUS, THERMAL_IMAGE,
+                   THERMAL_INFO)
 BY_NAME = {t.name: t for t in ERUPTION_TOPICS}
 
 
