@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG_DIR = ROOT / "msg_defs" / "ballistic_sim_msgs"
 
 try:
-    from ballistic_sim_msgs.msg import Burst, Collision, Deposit, EruptionStatus
+    from ballistic_sim_msgs.msg import Burst, Collision, Deposit, EruptionStatus, TrackPoint, Tracks
 except ImportError as exc:  # a failure, not a skip: the set-up is meant to build them
     pytest.fail(f"ballistic_sim_msgs is not installed in {sys.prefix} ({exc}); run `make msgs`",
                 pytrace=False)
@@ -54,6 +54,10 @@ EXPECTED_FIELDS = {
         "collisions": "uint32", "bursts_done": "uint32", "bursts_total": "uint32", "events": "uint64",
         "sim_time": "double", "real_time_factor": "double", "finished": "boolean", "paused": "boolean",
     },
+    TrackPoint: {
+        "track_id": "int64", "u": "double", "v": "double", "temperature": "float", "apparent_diameter": "float",
+    },
+    Tracks: {"header": "std_msgs/Header", "points": "sequence<ballistic_sim_msgs/TrackPoint>"},
 }
 
 
@@ -89,7 +93,10 @@ def sample_messages():
         airborne=120, deposited=880, collisions=57, bursts_done=10, bursts_total=10, events=2**33,
         sim_time=25.5, real_time_factor=4.5, finished=False, paused=True,
     )
-    return [burst, sample_collision(), deposit, status]
+    tracks = Tracks(header=header(3.5, "thermal_optical"), points=[
+        TrackPoint(track_id=4, u=320.25, v=101.5, temperature=1021.5, apparent_diameter=2.5),
+        TrackPoint(track_id=9, u=12.0, v=470.75, temperature=300.25, apparent_diameter=0.5)])
+    return [burst, sample_collision(), deposit, status, tracks]
 
 
 @pytest.mark.parametrize("cls", list(EXPECTED_FIELDS), ids=lambda c: c.__name__)
