@@ -28,6 +28,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
         (f"share/{PACKAGE}/config/hard_cases", sorted(glob("config/hard_cases/*.yaml"))),
+        (f"share/{PACKAGE}/config/cameras", sorted(glob("config/cameras/*.yaml"))),
     ],
     # Runtime Python dependencies are pinned in requirements.txt / constraints.txt (the ROS ones come
     # from apt in a Jazzy workspace and from PyPI wheels in the .venv, so they are not listed here).
