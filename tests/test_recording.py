@@ -106,42 +106,46 @@ def test_log_times_are_the_stamps_and_never_decrease(recorded):
         assert stamp is None or stamp == m.log_time
 
 
+def same_message(ours, theirs) -> bool:
+    """Field by field (by our rclpy message's field names), whatever class the other reader decodes to."""
+    import array
+
+    if hasattr(ours, "get_fields_and_field_types"):
+        return all(same_message(getattr(ours, f), getattr(theirs, f)) for f in ours.get_fields_and_field_types())
+    if isinstance(ours, (bytes, array.array)) and getattr(ours, "typecode", "B") in "Bb":
+        return bytes(ours) == bytes(np.asarray(theirs, dtype=np.uint8)) if not isinstance(theirs, bytes) \
+            else bytes(ours) == theirs
+    if isinstance(ours, (list, tuple, array.array, np.ndarray)):
+        theirs = list(theirs)
+        return len(ours) == len(theirs) and all(same_message(a, b) for a, b in zip(ours, theirs))
+    return ours == theirs
+
+
 def test_every_message_reads_back_with_rosbags_and_mcap_ros2(recorded):
+    """Two independent readers decode every message, every field, to exactly what was published."""
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
 
+    from rclpy.serialization import serialize_message
+
     path, _, published = recorded
-    expected = [(topic.name, msg) for _, topic, msg in published]
-    by_rosbags = []
+    by_topic: dict[str, list] = {}
+    for _, topic, msg in published:  # as it goes on the wire (float32 fields rounded)
+        by_topic.setdefault(topic.name, []).append(deserialize_message(serialize_message(msg), topic.type))
+    by_rosbags: dict[str, list] = {}
     with AnyReader([path]) as reader:
-        for connection, timestamp, raw in reader.messages():
-            by_rosbags.append((connection.topic, reader.deserialize(raw, connection.msgtype)))
-    by_mcap = []
+        for connection, _, raw in reader.messages():
+            by_rosbags.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
+    by_mcap: dict[str, list] = {}
     with open(path, "rb") as f:
         for _, channel, _, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
                 log_time_order=True):
-            by_mcap.append((channel.topic, decoded))
-    assert len(by_rosbags) == len(by_mcap) == len(expected)
-    key = sorted(range(len(expected)), key=lambda k: (expected[k][0], k))
+            by_mcap.setdefault(channel.topic, []).append(decoded)
     for decoded in (by_rosbags, by_mcap):
-        got = {}
-        for topic, msg in decoded:
-            got.setdefault(topic, []).append(msg)
-        want = {}
-        for topic, msg in expected:
-            want.setdefault(topic, []).append(msg)
-        assert {k: len(v) for k, v in got.items()} == {k: len(v) for k, v in want.items()}
-        for a, b in zip(got[topics.DEPOSITS.name], want[topics.DEPOSITS.name]):
-            assert (a.id, a.position.x, a.position.y, a.impact_energy, a.header.stamp.nanosec) == (
-                b.id, b.position.x, b.position.y, b.impact_energy, b.header.stamp.nanosec)
-        for a, b in zip(got[topics.COLLISIONS.name], want[topics.COLLISIONS.name]):
-            assert (a.i, a.j, a.velocity_after_i.z, a.energy_lost) == (b.i, b.j, b.velocity_after_i.z, b.energy_lost)
-        for a, b in zip(got[topics.PARTICLES.name], want[topics.PARTICLES.name]):
-            assert bytes(a.data) == bytes(b.data) and a.width == b.width
-        for a, b in zip(got[topics.MARKERS.name], want[topics.MARKERS.name]):
-            assert [(m.ns, m.id, m.action, len(m.points)) for m in a.markers] == [
-                (m.ns, m.id, m.action, len(m.points)) for m in b.markers]
-    assert len(key) == len(expected)
+        assert {k: len(v) for k, v in decoded.items()} == {k: len(v) for k, v in by_topic.items()}
+        for topic, messages in by_topic.items():
+            for ours, theirs in zip(messages, decoded[topic]):
+                assert same_message(ours, theirs), (topic, ours)
 
 
 def test_the_recording_holds_the_engine_results(recorded):
