@@ -147,9 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .ensemble.cli import add_parsers as add_ensemble_parsers  # `ensemble` and `sweep`
     from .recording.commands import add_commands as add_recording_parsers  # `info`, `replay`, `rerun`
+    from .observation.commands import add_commands as add_observation_parsers  # `import-observation`, `track`, `compare`
 
     add_ensemble_parsers(sub)
     add_recording_parsers(sub)
+    add_observation_parsers(sub)
     return parser
 
 

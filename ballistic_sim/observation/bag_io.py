@@ -1,0 +1,379 @@
+"""The observation package's ROS adapter: thermal frames, CameraInfo and track tables <-> ROS 2
+messages in MCAP files. The only module of ``ballistic_sim.observation`` that imports rclpy and
+message packages; the rest of the package stays ROS-free.
+
+Topics and types:
+- ``<ns>/image_raw`` ``sensor_msgs/msg/Image``: ``16UC1`` (counts; ``mono16`` accepted on input as
+  the same) or ``32FC1`` (K), ``is_bigendian`` 0, ``step`` = width x bytes per pixel, header.stamp =
+  frame time, frame_id ``thermal_optical``.
+- ``<ns>/camera_info`` ``sensor_msgs/msg/CameraInfo``: one per frame, same stamp.
+- ``<ns>/tracks`` ``ballistic_sim_msgs/msg/Tracks``: one per frame time that has track points.
+``<ns>`` is ``/observation/thermal`` for imports, ``/thermal`` for simulations.
+
+Kelvin per count of 16UC1 frames (``kelvin_per_count``): an explicit value; else the
+``observation`` metadata record's ``kelvin_per_count`` (written by import-observation and track);
+else ``camera.sensor.kelvin_per_count`` of the scene in the ``ballistic_sim`` / ``observation``
+metadata ``scene_yaml``; else 0.04 K (the thermal scene's sensor).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..recording import RecordingError
+from .camera_info import CameraInfo
+
+__all__ = ["image_msg", "image_array", "camera_info_msg", "camera_info_from_msg", "tracks_messages",
+           "tracks_table", "stamp_ns", "MCAPContents", "read_contents", "resolve_kelvin_per_count",
+           "scene_from_metadata", "camera_info_topic", "tracks_topic", "DEFAULT_KELVIN_PER_COUNT",
+           "IMAGE_TYPE", "CAMERA_INFO_TYPE", "TRACKS_TYPE", "DEPOSIT_TYPE", "FRAME_ID", "OBSERVATION_NS"]
+
+IMAGE_TYPE = "sensor_msgs/msg/Image"
+CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
+TRACKS_TYPE = "ballistic_sim_msgs/msg/Tracks"
+DEPOSIT_TYPE = "ballistic_sim_msgs/msg/Deposit"
+FRAME_ID = "thermal_optical"
+OBSERVATION_NS = "/observation/thermal"
+DEFAULT_KELVIN_PER_COUNT = 0.04
+_DTYPES = {"16UC1": np.dtype("<u2"), "mono16": np.dtype("<u2"), "32FC1": np.dtype("<f4")}
+
+
+def stamp_ns(t: float) -> int:
+    from ..ros.conversions import to_time
+
+    s = to_time(t)
+    return s.sec * 1_000_000_000 + s.nanosec
+
+
+def camera_info_topic(image_topic: str) -> str:
+    """The sibling ``camera_info`` of an image topic (``/thermal/image_raw`` -> ``/thermal/camera_info``)."""
+    return image_topic.rsplit("/", 1)[0] + "/camera_info"
+
+
+def tracks_topic(image_topic: str) -> str:
+    """``<image topic namespace>/tracks`` (``/thermal/image_raw`` -> ``/thermal/tracks``)."""
+    return image_topic.rsplit("/", 1)[0] + "/tracks"
+
+
+# -- messages -----------------------------------------------------------------------------------------
+def image_msg(image: np.ndarray, encoding: str, t: float, frame_id: str = FRAME_ID):
+    from sensor_msgs.msg import Image
+
+    from ..ros.conversions import header
+
+    a = np.ascontiguousarray(image, dtype=_DTYPES[encoding])
+    h, w = a.shape
+    msg = Image(header=header(t, frame_id), height=h, width=w, encoding=encoding, is_bigendian=0,
+                step=w * a.itemsize)
+    msg.data = a.tobytes()
+    return msg
+
+
+def image_array(msg, topic: str = "") -> tuple[np.ndarray, str]:
+    """(array, encoding) of a thermal Image; ``mono16`` is returned as ``16UC1``."""
+    dtype = _DTYPES.get(msg.encoding)
+    if dtype is None:
+        raise RecordingError(f"{topic}: image encoding {msg.encoding!r} is not a thermal encoding "
+                             "(16UC1, mono16 or 32FC1)")
+    if msg.is_bigendian:
+        dtype = dtype.newbyteorder(">")
+    row = msg.width * dtype.itemsize
+    if msg.step < row or len(msg.data) < msg.step * msg.height:
+        raise RecordingError(f"{topic}: image {msg.width} x {msg.height} {msg.encoding} with step {msg.step} "
+                             f"does not fit its {len(msg.data)} bytes")
+    raw = np.frombuffer(bytes(msg.data), dtype=np.uint8)[: msg.step * msg.height].reshape(msg.height, msg.step)
+    a = np.ascontiguousarray(raw[:, :row]).view(dtype).reshape(msg.height, msg.width)
+    return a.astype(dtype.newbyteorder("=")), ("16UC1" if msg.encoding == "mono16" else msg.encoding)
+
+
+def camera_info_msg(info: CameraInfo, t: float, frame_id: str = FRAME_ID):
+    from sensor_msgs.msg import CameraInfo as CameraInfoMsg
+
+    from ..ros.conversions import header
+
+    return CameraInfoMsg(header=header(t, frame_id), height=info.height, width=info.width,
+                         distortion_model=info.distortion_model, d=list(info.D), k=list(info.K),
+                         r=list(info.R), p=list(info.P))
+
+
+def camera_info_from_msg(msg) -> CameraInfo:
+    return CameraInfo(int(msg.width), int(msg.height), "camera_info", tuple(float(x) for x in msg.k),
+                      msg.distortion_model or "plumb_bob", tuple(float(x) for x in msg.d),
+                      tuple(float(x) for x in msg.r), tuple(float(x) for x in msg.p))
+
+
+def tracks_messages(table: dict, frame_id: str = FRAME_ID):
+    """(t, Tracks) per distinct time of a track table, in time order."""
+    from ballistic_sim_msgs.msg import TrackPoint, Tracks
+
+    from ..ros.conversions import header
+
+    t = np.asarray(table["t"], float)
+    order = np.lexsort((np.asarray(table["track_id"]), t))
+    times, starts = np.unique(t[order], return_index=True)
+    ends = np.append(starts[1:], len(order))
+    cols = {c: np.asarray(table[c]) for c in ("track_id", "u", "v", "temperature", "apparent_diameter")}
+    for tk, a, b in zip(times, starts, ends):
+        rows = order[a:b]
+        points = [TrackPoint(track_id=int(cols["track_id"][i]), u=float(cols["u"][i]), v=float(cols["v"][i]),
+                             temperature=float(cols["temperature"][i]),
+                             apparent_diameter=float(cols["apparent_diameter"][i])) for i in rows]
+        yield float(tk), Tracks(header=header(float(tk), frame_id), points=points)
+
+
+def tracks_table(messages) -> dict[str, np.ndarray]:
+    """Tracks messages -> a track table sorted by (track_id, t)."""
+    from ..ros.conversions import to_seconds
+
+    cols = {c: [] for c in ("track_id", "t", "u", "v", "temperature", "apparent_diameter")}
+    for msg in messages:
+        t = to_seconds(msg.header.stamp)
+        for p in msg.points:
+            cols["track_id"].append(p.track_id)
+            cols["t"].append(t)
+            cols["u"].append(p.u)
+            cols["v"].append(p.v)
+            cols["temperature"].append(p.temperature)
+            cols["apparent_diameter"].append(p.apparent_diameter)
+    out = {c: np.array(v, dtype=np.int64 if c == "track_id" else float) for c, v in cols.items()}
+    order = np.lexsort((out["t"], out["track_id"]))
+    return {c: a[order] for c, a in out.items()}
+
+
+# -- reading ------------------------------------------------------------------------------------------
+@dataclass
+class MCAPContents:
+    path: Path
+    topics: dict  # name -> type name
+    metadata: dict
+    problem: str | None = None
+    image_topics: list = field(default_factory=list)
+    tracks_topics: list = field(default_factory=list)
+    has_deposits: bool = False
+
+
+def read_contents(path) -> MCAPContents:
+    from ..recording.reader import Recording
+
+    with Recording(path) as rec:
+        topics = {name: info.type_name for name, info in rec.topics.items()}
+        c = MCAPContents(Path(path), topics, dict(rec.metadata), rec.problem)
+    c.image_topics = sorted(n for n, ty in topics.items() if ty == IMAGE_TYPE)
+    c.tracks_topics = sorted(n for n, ty in topics.items() if ty == TRACKS_TYPE)
+    c.has_deposits = any(ty == DEPOSIT_TYPE for ty in topics.values())
+    return c
+
+
+def scene_from_metadata(metadata: dict, source: str):
+    """The scene stored in an MCAP's ``observation`` or ``ballistic_sim`` metadata ``scene_yaml``, or None."""
+    from ..physics.scene import scene_from_dict
+
+    for record in ("observation", "ballistic_sim"):
+        text = (metadata.get(record) or {}).get("scene_yaml")
+        if text:
+            return scene_from_dict(yaml.safe_load(text), f"{source} ({record} metadata scene_yaml)")
+    return None
+
+
+def resolve_kelvin_per_count(metadata: dict, explicit: float | None = None, source: str = "") -> tuple[float, str]:
+    """(K per count, where it came from); see the module docstring for the order."""
+    if explicit is not None:
+        return float(explicit), "--kelvin-per-count"
+    value = (metadata.get("observation") or {}).get("kelvin_per_count")
+    if value:
+        try:
+            k = float(value)
+        except ValueError:
+            raise RecordingError(f"{source}: observation metadata kelvin_per_count {value!r} is not a number") from None
+        if math.isfinite(k) and k > 0:
+            return k, "observation metadata"
+    for record in ("observation", "ballistic_sim"):
+        text = (metadata.get(record) or {}).get("scene_yaml")
+        if text:
+            try:
+                cam = (yaml.safe_load(text) or {}).get("camera") or {}
+                k = float((cam.get("sensor") or {}).get("kelvin_per_count"))
+            except (yaml.YAMLError, TypeError, ValueError, AttributeError):
+                continue
+            if math.isfinite(k) and k > 0:
+                return k, f"{record} metadata scene camera.sensor"
+    return DEFAULT_KELVIN_PER_COUNT, "default"
+
+
+# -- import-observation ------------------------------------------------------------------------------
+def write_import(out, stack=None, tracks: dict | None = None, camera_info: CameraInfo | None = None,
+                 kelvin_per_count: float = DEFAULT_KELVIN_PER_COUNT, frame_id: str = FRAME_ID,
+                 compression: str = "zstd", scene_yaml: str | None = None, sources: dict | None = None,
+                 namespace: str = OBSERVATION_NS) -> dict:
+    """A frame stack and/or a track table -> an MCAP (topics in the module docstring).
+
+    Tracks go to ``/observation/tracks``. Without frames, the CameraInfo (when given) is written with
+    each Tracks message.
+    """
+    from rclpy.serialization import serialize_message
+
+    from ..recording.bag import BagWriter
+    from ..ros.topics import LATCHED_QOS, STREAM_QOS
+
+    image_topic, info_topic, tracks_name = f"{namespace}/image_raw", f"{namespace}/camera_info", "/observation/tracks"
+    info = stack.camera_info if stack is not None else camera_info
+    with BagWriter(out, compression) as bag:
+        meta = {"source": "import-observation", "kelvin_per_count": repr(float(kelvin_per_count))}
+        meta.update({k: str(v) for k, v in (sources or {}).items()})
+        if scene_yaml:
+            meta["scene_yaml"] = scene_yaml
+        bag.add_metadata("observation", meta)
+        track_msgs = list(tracks_messages(tracks, frame_id)) if tracks is not None and len(tracks["t"]) else []
+        if stack is not None:
+            bag.add_topic(image_topic, IMAGE_TYPE, [STREAM_QOS])
+        if info is not None:
+            bag.add_topic(info_topic, CAMERA_INFO_TYPE, [STREAM_QOS])
+        if tracks is not None:
+            bag.add_topic(tracks_name, TRACKS_TYPE, [STREAM_QOS])
+        if stack is not None:
+            for t, image in stack.frames():
+                ns = stamp_ns(t)
+                bag.write(image_topic, ns, serialize_message(image_msg(image, stack.encoding, t, frame_id)))
+                bag.write(info_topic, ns, serialize_message(camera_info_msg(info, t, frame_id)))
+                while track_msgs and stamp_ns(track_msgs[0][0]) <= ns:
+                    tk, msg = track_msgs.pop(0)
+                    bag.write(tracks_name, stamp_ns(tk), serialize_message(msg))
+        for tk, msg in track_msgs:
+            if stack is None and info is not None:
+                bag.write(info_topic, stamp_ns(tk), serialize_message(camera_info_msg(info, tk, frame_id)))
+            bag.write(tracks_name, stamp_ns(tk), serialize_message(msg))
+    stats = bag.stats
+    return {"topics": dict(stats.per_topic), "messages": stats.messages, "bytes": Path(out).stat().st_size}
+
+
+# -- track -------------------------------------------------------------------------------------------
+def iter_frames(path, topic: str, kelvin_per_count: float):
+    """(t, brightness temperature K, encoded image, encoding) of every frame of an image topic."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import Image
+
+    from ..recording.reader import Recording
+    from ..ros.conversions import to_seconds
+    from .thermal import decode
+
+    with Recording(path) as rec:
+        for m in rec.messages([topic]):
+            msg = deserialize_message(m.data, Image)
+            image, enc = image_array(msg, topic)
+            yield to_seconds(msg.header.stamp), decode(image, enc, kelvin_per_count), image, enc
+
+
+def choose_image_topic(contents: MCAPContents, topic: str | None) -> str:
+    if topic is not None:
+        if topic not in contents.topics:
+            raise RecordingError(f"{contents.path}: no topic {topic} (image topics: "
+                                 f"{', '.join(contents.image_topics) or 'none'})")
+        if contents.topics[topic] != IMAGE_TYPE:
+            raise RecordingError(f"{contents.path}: {topic} is {contents.topics[topic]}, not {IMAGE_TYPE}")
+        return topic
+    if len(contents.image_topics) == 1:
+        return contents.image_topics[0]
+    if not contents.image_topics:
+        raise RecordingError(f"{contents.path}: no {IMAGE_TYPE} topic to track")
+    raise RecordingError(f"{contents.path}: several image topics ({', '.join(contents.image_topics)}): "
+                         "choose one with --topic")
+
+
+def track_frames(frames, threshold: float = 5.0, background: float | None = None, band_um=(7.5, 14.0),
+                 **tracker_kwargs) -> tuple[dict, int]:
+    """Detect and link: (track table, frames seen). ``frames``: (t, T, ...) in time order."""
+    from .detect import detect
+    from .track import Tracker
+
+    tracker = Tracker(**tracker_kwargs)
+    n = 0
+    for t, T, *_ in frames:
+        tracker.step(t, detect(T, background, threshold, band_um))
+        n += 1
+    return tracker.finish(), n
+
+
+def read_camera_info(path, topic: str):
+    """(CameraInfo of the first message, [(log_time, raw bytes)] of all) of a camera_info topic."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import CameraInfo as CameraInfoMsg
+
+    from ..recording.reader import Recording
+
+    first, raw = None, []
+    with Recording(path) as rec:
+        if topic not in rec.topics:
+            return None, []
+        for m in rec.messages([topic]):
+            if first is None:
+                first = camera_info_from_msg(deserialize_message(m.data, CameraInfoMsg))
+            raw.append((m.log_time, m.data))
+    return first, raw
+
+
+def write_tracks_file(src, out, image_topic: str, table: dict, kelvin_per_count: float, kelvin_source: str,
+                      compression: str = "zstd", frame_id: str = FRAME_ID, extra_meta: dict | None = None) -> dict:
+    """The tracks topic, the source's camera_info and deposits (copied) and metadata, to ``out``."""
+    from rclpy.serialization import serialize_message
+
+    from ..recording.bag import BagWriter
+    from ..recording.reader import Recording
+    from ..ros.topics import EVENT_QOS, STREAM_QOS
+
+    info_topic, out_topic = camera_info_topic(image_topic), tracks_topic(image_topic)
+    if Path(out).resolve() == Path(src).resolve():
+        raise RecordingError(f"{out}: the output would overwrite the input")
+    with Recording(src) as rec:
+        metadata = dict(rec.metadata)
+        copy = [t for t in (info_topic,) if t in rec.topics]
+        copy += [n for n, i in rec.topics.items() if i.type_name == DEPOSIT_TYPE]
+        types = {n: rec.topics[n].type_name for n in copy}
+        with BagWriter(out, compression) as bag:
+            if "ballistic_sim" in metadata:
+                bag.add_metadata("ballistic_sim", metadata["ballistic_sim"])
+            obs = dict(metadata.get("observation") or {})
+            obs.update({"kelvin_per_count": repr(float(kelvin_per_count)), "kelvin_per_count_source": kelvin_source,
+                        "tracked_from": f"{Path(src).name} {image_topic}", **(extra_meta or {})})
+            obs.setdefault("source", "track")
+            bag.add_metadata("observation", obs)
+            for n in copy:
+                bag.add_topic(n, types[n], [EVENT_QOS if types[n] == DEPOSIT_TYPE else STREAM_QOS])
+            bag.add_topic(out_topic, TRACKS_TYPE, [STREAM_QOS])
+            pending = list(tracks_messages(table, frame_id))
+            for m in rec.messages(copy):
+                while pending and stamp_ns(pending[0][0]) <= m.log_time:
+                    tk, msg = pending.pop(0)
+                    bag.write(out_topic, stamp_ns(tk), serialize_message(msg))
+                bag.write(m.topic, m.log_time, m.data)
+            for tk, msg in pending:
+                bag.write(out_topic, stamp_ns(tk), serialize_message(msg))
+    return {"topics": dict(bag.stats.per_topic), "tracks_topic": out_topic}
+
+
+def read_tracks(path, topic: str) -> dict:
+    from rclpy.serialization import deserialize_message
+
+    from ballistic_sim_msgs.msg import Tracks
+
+    from ..recording.reader import Recording
+
+    with Recording(path) as rec:
+        return tracks_table(deserialize_message(m.data, Tracks) for m in rec.messages([topic]))
+
+
+def read_deposit_distances(path) -> np.ndarray | None:
+    from rclpy.serialization import deserialize_message
+
+    from ballistic_sim_msgs.msg import Deposit
+
+    from ..recording.reader import Recording
+
+    with Recording(path) as rec:
+        names = [n for n, i in rec.topics.items() if i.type_name == DEPOSIT_TYPE]
+        if not names:
+            return None
+        return np.array([deserialize_message(m.data, Deposit).distance for m in rec.messages(names)], float)

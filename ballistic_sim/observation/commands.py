@@ -1,0 +1,327 @@
+"""`ballistic-sim import-observation | track | compare`: the thermal-observation commands of the CLI.
+
+Thin: argument handling here, files and messages in ``importer`` / ``bag_io``, statistics and the
+report in ``compare``.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..argtypes import positive_float, positive_int
+from ..recording import RecordingError
+
+KPC_HELP = ("kelvin per count of 16UC1 frames; default: the MCAP's observation metadata kelvin_per_count, "
+            "else the stored scene's camera.sensor.kelvin_per_count, else 0.04")
+
+
+def _cli_error(message: str):
+    from ..cli import CliError
+
+    return CliError(message)
+
+
+def _output_file(path: str, *inputs) -> Path:
+    out = Path(path)
+    if out.is_dir():
+        raise _cli_error(f"output {out} is a folder; expected a file path")
+    if not out.parent.is_dir():
+        raise _cli_error(f"cannot write {out}: folder {out.parent} does not exist")
+    for i in inputs:
+        if i is not None and Path(i).exists() and Path(i).resolve() == out.resolve():
+            raise _cli_error(f"output {out} would overwrite the input")
+    return out
+
+
+# -- import-observation ------------------------------------------------------------------------------
+def _import(args: argparse.Namespace) -> None:
+    from .bag_io import write_import
+    from .importer import ObservationError, load_frame_stack, load_tracks_csv
+
+    base = Path(args.dir) if args.dir else None
+    if base is not None and not base.is_dir():
+        raise _cli_error(f"{base}: no such observation folder")
+
+    def pick(explicit, name):
+        if explicit:
+            return Path(explicit)
+        if base is not None and (base / name).exists():
+            return base / name
+        return None
+
+    frames, stamps, info = pick(args.frames, "frames"), pick(args.timestamps, "timestamps.csv"), \
+        pick(args.camera_info, "camera_info.yaml")
+    tracks_path, scene_path = pick(args.tracks, "tracks.csv"), pick(args.camera, "scene.yaml")
+    given = {"--frames": frames, "--timestamps": stamps, "--camera-info": info}
+    if any(given.values()) and not all(given.values()) and not (tracks_path and not frames and not stamps):
+        missing = [k for k, v in given.items() if v is None]
+        raise _cli_error(f"a frame stack needs a frames folder, a timestamps CSV and a CameraInfo YAML: "
+                         f"{', '.join(missing)} not given" + (f" and not found in {base}" if base else ""))
+    if frames is None and tracks_path is None:
+        raise _cli_error("nothing to import: give DIR, or --frames/--timestamps/--camera-info and/or --tracks")
+    out = _output_file(args.out)
+    start = time.perf_counter()
+    scene_text = None
+    try:
+        stack = load_frame_stack(frames, stamps, info) if frames is not None else None
+        tracks = load_tracks_csv(tracks_path) if tracks_path is not None else None
+        info_obj = None
+        if stack is None and info is not None:
+            from .camera_info import CameraInfoError, load_camera_info
+
+            try:
+                info_obj = load_camera_info(info)
+            except CameraInfoError as e:
+                raise ObservationError(str(e)) from None
+    except ObservationError as e:
+        raise _cli_error(str(e)) from None
+    if scene_path is not None:
+        scene_text = _scene_text(scene_path)
+    sources = {k: str(v) for k, v in (("frames", frames), ("timestamps", stamps), ("camera_info", info),
+                                       ("tracks", tracks_path), ("camera", scene_path)) if v is not None}
+    result = write_import(out, stack, tracks, info_obj, args.kelvin_per_count, args.frame_id, args.compression,
+                          scene_text, sources)
+    wall = time.perf_counter() - start
+    parts = [f"{v} {k}" for k, v in result["topics"].items()]
+    print(f"imported {', '.join(parts)} ({result['bytes'] / 1e6:.2f} MB) in {wall:.2f} s -> {out}")
+
+
+def _scene_text(path: Path) -> str:
+    """The scene YAML (with a camera section) as stored in the metadata, validated."""
+    from ..physics.scene import load_scene, scene_yaml
+
+    scene = load_scene(path)
+    if scene.camera is None:
+        raise _cli_error(f"{path}: the scene has no camera section (the camera pose relative to the vent)")
+    return scene_yaml(scene)
+
+
+# -- track -------------------------------------------------------------------------------------------
+def _tracker_kwargs(args) -> dict:
+    return {"gate": args.gate, "gate_new": args.gate_new, "max_missed": args.max_missed, "min_length": args.min_length}
+
+
+def _track(args: argparse.Namespace) -> None:
+    from .bag_io import (choose_image_topic, iter_frames, read_contents, resolve_kelvin_per_count, track_frames,
+                         write_tracks_file)
+
+    src = Path(args.file)
+    out = _output_file(args.out or str(src.with_suffix("")) + ".tracks.mcap", src)
+    start = time.perf_counter()
+    contents = read_contents(src)
+    topic = choose_image_topic(contents, args.topic)
+    kpc, kpc_source = resolve_kelvin_per_count(contents.metadata, args.kelvin_per_count, str(src))
+    table, n = track_frames(iter_frames(src, topic, kpc), args.threshold, args.background, **_tracker_kwargs(args))
+    result = write_tracks_file(src, out, topic, table, kpc, kpc_source, args.compression)
+    import numpy as np
+
+    wall = time.perf_counter() - start
+    print(f"{n} frames of {topic} -> {len(np.unique(table['track_id']))} tracks ({len(table['t'])} points) on "
+          f"{result['tracks_topic']}; {kpc:g} K/count ({kpc_source}); {wall:.2f} s -> {out}")
+
+
+# -- compare -----------------------------------------------------------------------------------------
+@dataclass
+class _Options:
+    topic: str | None
+    camera: str | None
+    kelvin_per_count: float | None
+
+
+def _load_side(label: str, path: str, opt: _Options, args):
+    import dataclasses
+
+    from ..physics.scene import load_scene
+    from .bag_io import (CAMERA_INFO_TYPE, IMAGE_TYPE, TRACKS_TYPE, camera_info_topic, choose_image_topic,
+                         iter_frames, read_camera_info, read_contents, read_deposit_distances, read_tracks,
+                         resolve_kelvin_per_count, scene_from_metadata, track_frames)
+    from .camera import PinholeCamera
+    from .compare import Side
+
+    contents = read_contents(path)
+    notes = []
+    tracks_topic = image_topic = None
+    if opt.topic is not None:
+        kind = contents.topics.get(opt.topic)
+        if kind == TRACKS_TYPE:
+            tracks_topic = opt.topic
+        elif kind == IMAGE_TYPE:
+            image_topic = opt.topic
+        else:
+            raise RecordingError(f"{path}: {opt.topic} is {'not in the file' if kind is None else kind}; expected a "
+                                 f"{TRACKS_TYPE} or {IMAGE_TYPE} topic")
+    elif len(contents.tracks_topics) > 1:
+        raise RecordingError(f"{path}: several tracks topics ({', '.join(contents.tracks_topics)}): choose one with "
+                             f"--topic-{label}")
+    elif contents.tracks_topics:
+        tracks_topic = contents.tracks_topics[0]
+    if image_topic is None and contents.image_topics:
+        ns = tracks_topic.rsplit("/", 1)[0] if tracks_topic else None
+        same = [t for t in contents.image_topics if ns and t.rsplit("/", 1)[0] == ns]
+        image_topic = same[0] if same else (choose_image_topic(contents, None) if tracks_topic is None
+                                            else contents.image_topics[0])
+    if tracks_topic is None and image_topic is None:
+        raise RecordingError(f"{path}: neither a {TRACKS_TYPE} nor a {IMAGE_TYPE} topic")
+    frames = []
+    kpc, kpc_source = resolve_kelvin_per_count(contents.metadata, opt.kelvin_per_count, path)
+    if image_topic is not None and (tracks_topic is None or not args.no_rrd):
+        stream = iter_frames(path, image_topic, kpc)
+
+        def keep(stream=stream):
+            for item in stream:
+                frames.append((item[0], item[2]))
+                yield item
+        if tracks_topic is None:
+            tracks, n_frames = track_frames(keep(), args.threshold, args.background, **_tracker_kwargs(args))
+            notes.append(f"tracked {image_topic} ({n_frames} frames, {kpc:g} K/count from {kpc_source})")
+        else:
+            for _ in keep():
+                pass
+            n_frames = len(frames)
+        if args.no_rrd:
+            frames = []
+    else:
+        n_frames = 0
+    if tracks_topic is not None:
+        tracks = read_tracks(path, tracks_topic)
+        notes.append(f"tracks from {tracks_topic}")
+    info = None
+    for candidate in ([camera_info_topic(image_topic)] if image_topic else []) + \
+            ([camera_info_topic(tracks_topic)] if tracks_topic else []) + \
+            sorted(n for n, ty in contents.topics.items() if ty == CAMERA_INFO_TYPE):
+        info, _ = read_camera_info(path, candidate)
+        if info is not None:
+            notes.append(f"intrinsics from {candidate}")
+            break
+    scene_source = opt.camera or args.camera
+    if scene_source:
+        scene = load_scene(scene_source)
+        where = scene_source
+    else:
+        scene = scene_from_metadata(contents.metadata, path)
+        where = "the MCAP's metadata scene_yaml"
+    camera = None
+    gravity = 9.81
+    if scene is not None and scene.camera is not None:
+        camera = PinholeCamera.from_scene(scene.camera)
+        if info is not None:
+            camera = dataclasses.replace(camera, info=info)
+        else:
+            notes.append("intrinsics from the scene's camera_info")
+        gravity = scene.gravity
+        notes.append(f"camera pose from {where}")
+    elif scene_source:
+        raise _cli_error(f"{scene_source}: the scene has no camera section (the camera pose relative to the vent)")
+    else:
+        notes.append("no camera pose (no --camera, no scene with a camera in the metadata): no launch fits")
+    deposits = read_deposit_distances(path)
+    if deposits is not None:
+        notes.append(f"{len(deposits)} deposits")
+    return Side(label, Path(path).name, tracks, camera, gravity, (0.0, 0.0, 0.0), deposits, frames, n_frames, notes)
+
+
+def _compare(args: argparse.Namespace) -> None:
+    from .compare import compare_sides, write_report, write_rrd
+
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise _cli_error(f"cannot create output folder {out}: {e.strerror}") from None
+    start = time.perf_counter()
+    a = _load_side("a", args.a, _Options(args.topic_a, args.camera_a, args.kelvin_per_count), args)
+    b = _load_side("b", args.b, _Options(args.topic_b, args.camera_b, args.kelvin_per_count), args)
+    result = compare_sides(a, b, args.min_points)
+    result["min_points"] = args.min_points
+    written = write_report(result, a, b, out)
+    if not args.no_rrd:
+        rrd = out / "compare.rrd"
+        write_rrd(a, b, rrd, args.align)
+        written.append(rrd)
+    wall = time.perf_counter() - start
+    ks = result["quantities"].get("launch_speed", {}).get("ks", {})
+    print(f"a: {result['a']['tracks']} tracks, b: {result['b']['tracks']} tracks; launch speed KS D = "
+          f"{ks.get('statistic', float('nan')):.3g} (p = {ks.get('pvalue', float('nan')):.3g}); "
+          f"{len(written)} files in {wall:.2f} s -> {out / 'report.md'}")
+
+
+# -- parsers -----------------------------------------------------------------------------------------
+def _add_tracker_options(p) -> None:
+    p.add_argument("--kelvin-per-count", type=positive_float, metavar="K", help=KPC_HELP)
+    p.add_argument("--threshold", type=positive_float, default=5.0, metavar="K",
+                   help="detection threshold over the background (default 5 K)")
+    p.add_argument("--background", type=positive_float, metavar="K",
+                   help="background temperature (default: each frame's median)")
+    p.add_argument("--gate", type=positive_float, default=2.0, metavar="PX",
+                   help="assignment gate around a track's predicted position (default 2 px)")
+    p.add_argument("--gate-new", type=positive_float, default=8.0, metavar="PX",
+                   help="gate for a track with one point, whose motion is unknown (default 8 px)")
+    p.add_argument("--max-missed", type=int, default=2, metavar="N", help="frames a track may miss (default 2)")
+    p.add_argument("--min-length", type=positive_int, default=3, metavar="N", help="shortest track kept (default 3)")
+
+
+def add_commands(sub) -> None:
+    imp = sub.add_parser(
+        "import-observation",
+        help="thermal frames (16-bit PNG/TIFF or .npy + timestamps CSV + CameraInfo YAML) and/or a track CSV -> MCAP",
+        description="Writes /observation/thermal/image_raw (sensor_msgs/Image 16UC1 or 32FC1) with "
+                    "/observation/thermal/camera_info per frame, and /observation/tracks (ballistic_sim_msgs/Tracks, one "
+                    "per frame time). DIR is a folder laid out as frames/, timestamps.csv, camera_info.yaml and "
+                    "optionally tracks.csv and scene.yaml (a scene whose camera section gives the camera pose); the "
+                    "options override its parts. Timestamps CSV: header with t (s, strictly increasing) and "
+                    "optionally frame and file. Track CSV: track_id, t, u, v and optionally temperature, "
+                    "apparent_diameter. Malformed input is one error line naming the file and line.")
+    imp.add_argument("dir", nargs="?", help="an observation folder (see above)")
+    imp.add_argument("--frames", metavar="DIR", help="folder of frames, one image per file")
+    imp.add_argument("--timestamps", metavar="CSV", help="frame times")
+    imp.add_argument("--camera-info", metavar="YAML", help="CameraInfo calibration (camera_calibration format)")
+    imp.add_argument("--tracks", metavar="CSV", help="a track table")
+    imp.add_argument("--camera", metavar="SCENE.yaml",
+                     help="a scene with a camera section (pose relative to the vent), stored for `compare`")
+    imp.add_argument("--kelvin-per-count", type=positive_float, default=0.04, metavar="K",
+                     help="kelvin per count of 16-bit frames, stored in the metadata (default 0.04)")
+    imp.add_argument("--frame-id", default="thermal_optical", help="header frame_id (default thermal_optical)")
+    imp.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
+    imp.add_argument("--out", required=True, metavar="FILE.mcap", help="the MCAP to write")
+    imp.set_defaults(run=_import)
+
+    tr = sub.add_parser(
+        "track", help="detect hot bombs in the thermal frames of an MCAP and link them into tracks",
+        description="Threshold over the background, 8-connected components, radiance-weighted sub-pixel "
+                    "centroids; motion-predicted tracks (linear_sum_assignment). Writes <image topic namespace>/tracks "
+                    "(e.g. /thermal/tracks) with the image topic's camera_info, any deposits and the metadata to "
+                    "--out. " + KPC_HELP + ".")
+    tr.add_argument("file", help="an .mcap with sensor_msgs/Image frames (simulated or imported)")
+    tr.add_argument("--topic", help="image topic, e.g. /thermal/image_raw or /observation/thermal/image_raw "
+                                    "(default: the file's only image topic)")
+    tr.add_argument("--out", metavar="FILE.mcap", help="output MCAP (default: FILE.tracks.mcap)")
+    tr.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
+    _add_tracker_options(tr)
+    tr.set_defaults(run=_track)
+
+    cmp_ = sub.add_parser(
+        "compare", help="compare the thermal tracks of two MCAPs (simulation vs observation or vs simulation)",
+        description="Each input's tracks come from its tracks topic or, with frames only, from tracking its "
+                    "image topic (as `track`). The camera pose for the launch fits comes from --camera-a/-b or "
+                    "--camera (a scene YAML with a camera section), else from the scene in the MCAP metadata "
+                    "(scene_yaml); intrinsics from the camera_info topic. Writes report.md, summary.json, PNGs and "
+                    "compare.rrd (both image streams and track sets on one 'time' timeline) to --out.")
+    cmp_.add_argument("a", help="first .mcap")
+    cmp_.add_argument("b", help="second .mcap")
+    cmp_.add_argument("--out", required=True, metavar="DIR", help="report folder (created if missing)")
+    cmp_.add_argument("--topic-a", metavar="TOPIC", help="tracks or image topic of a (default: its tracks topic, "
+                                                         "else its image topic)")
+    cmp_.add_argument("--topic-b", metavar="TOPIC", help="the same for b")
+    cmp_.add_argument("--camera", metavar="SCENE.yaml", help="camera pose for both sides")
+    cmp_.add_argument("--camera-a", metavar="SCENE.yaml", help="camera pose for a (overrides --camera)")
+    cmp_.add_argument("--camera-b", metavar="SCENE.yaml", help="camera pose for b (overrides --camera)")
+    cmp_.add_argument("--min-points", type=positive_int, default=10, metavar="N",
+                      help="shortest track fitted (default 10)")
+    cmp_.add_argument("--align", choices=("absolute", "start"), default="absolute",
+                      help="Rerun timeline: stamps as recorded, or each side from its first frame (use for "
+                           "observations stamped in wall-clock time)")
+    cmp_.add_argument("--no-rrd", action="store_true", help="do not write compare.rrd")
+    _add_tracker_options(cmp_)
+    cmp_.set_defaults(run=_compare)
