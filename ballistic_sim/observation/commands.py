@@ -44,11 +44,14 @@ def _import(args: argparse.Namespace) -> None:
     if base is not None and not base.is_dir():
         raise _cli_error(f"{base}: no such observation folder")
 
+    stack_names = ("frames", "timestamps.csv", "camera_info.yaml")
+    has_stack = base is not None and any((base / n).exists() for n in stack_names)
+
     def pick(explicit, name):
         if explicit:
             return Path(explicit)
-        if base is not None and (base / name).exists():
-            return base / name
+        if base is not None and ((name in stack_names and has_stack) or (base / name).exists()):
+            return base / name  # a missing part of a frame stack in DIR is reported by the loader
         return None
 
     frames, stamps, info = pick(args.frames, "frames"), pick(args.timestamps, "timestamps.csv"), \
