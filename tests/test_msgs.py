@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG_DIR = ROOT / "msg_defs" / "ballistic_sim_msgs"
 
 try:
-    from ballistic_sim_msgs.msg import Burst, Collision, Deposit, EruptionStatus
+    from ballistic_sim_msgs.msg import Burst, Collision, Deposit, EruptionStatus, TrackPoint, Tracks
 except ImportError as exc:  # a failure, not a skip: the set-up is meant to build them
     pytest.fail(f"ballistic_sim_msgs is not installed in {sys.prefix} ({exc}); run `make msgs`",
                 pytrace=False)
@@ -54,6 +54,10 @@ EXPECTED_FIELDS = {
         "collisions": "uint32", "bursts_done": "uint32", "bursts_total": "uint32", "events": "uint64",
         "sim_time": "double", "real_time_factor": "double", "finished": "boolean", "paused": "boolean",
     },
+    TrackPoint: {
+        "track_id": "int64", "u": "double", "v": "double", "temperature": "float", "apparent_diameter": "float",
+    },
+    Tracks: {"header": "std_msgs/Header", "points": "sequence<ballistic_sim_msgs/TrackPoint>"},
 }
 
 

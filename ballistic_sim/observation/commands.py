@@ -84,8 +84,11 @@ def _import(args: argparse.Namespace) -> None:
         scene_text = _scene_text(scene_path)
     sources = {k: str(v) for k, v in (("frames", frames), ("timestamps", stamps), ("camera_info", info),
                                        ("tracks", tracks_path), ("camera", scene_path)) if v is not None}
-    result = write_import(out, stack, tracks, info_obj, args.kelvin_per_count, args.frame_id, args.compression,
-                          scene_text, sources)
+    try:  # frames are decoded while writing: a file that passed the header check may still be bad
+        result = write_import(out, stack, tracks, info_obj, args.kelvin_per_count, args.frame_id, args.compression,
+                              scene_text, sources)
+    except ObservationError as e:
+        raise _cli_error(str(e)) from None
     wall = time.perf_counter() - start
     parts = [f"{v} {k}" for k, v in result["topics"].items()]
     print(f"imported {', '.join(parts)} ({result['bytes'] / 1e6:.2f} MB) in {wall:.2f} s -> {out}")
