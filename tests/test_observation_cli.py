@@ -221,35 +221,18 @@ def test_compare_import_with_itself(imported, tmp_path, capsys):
 
 
 def _simulated_mcap(path: Path):
-    """A small simulated eruption rendered by SimulatedObservation, written as the simulation side will be."""
-    from rclpy.serialization import serialize_message
-
-    from ballistic_sim.observation.bag_io import camera_info_msg, image_msg, stamp_ns
-    from ballistic_sim.observation.frames import SimulatedObservation
-    from ballistic_sim.physics.scene import load_scene, scene_yaml
-    from ballistic_sim.recording.bag import BagWriter
-    from ballistic_sim.ros.conversions import header
-    from ballistic_sim_msgs.msg import Deposit
+    """A small simulated eruption seen by the synthetic set's camera, through the real offline path
+    (`simulate --mcap`: the eruption node's /thermal/image_raw, /thermal/camera_info and deposits)."""
+    from ballistic_sim.physics.scene import load_scene
+    from ballistic_sim.recording.offline import record_offline
+    from ballistic_sim.ros.stream import StreamConfig
 
     scene = load_scene(SYN / "scene.yaml")
     scene = replace(scene, seed=7, bursts=replace(scene.bursts, last_burst_time=0.5))
-    obs = SimulatedObservation(scene, engine="python")
-    with BagWriter(path) as bag:
-        bag.add_metadata("ballistic_sim", {"scene_name": scene.name, "seed": 7, "scene_yaml": scene_yaml(scene)})
-        for topic, ty in (("/thermal/image_raw", "sensor_msgs/msg/Image"),
-                          ("/thermal/camera_info", "sensor_msgs/msg/CameraInfo"),
-                          ("/eruption/deposits", "ballistic_sim_msgs/msg/Deposit")):
-            bag.add_topic(topic, ty, [])
-        for frame in obs.frames(0.0, 1.5):
-            bag.write("/thermal/image_raw", stamp_ns(frame.t), serialize_message(image_msg(frame.image, "16UC1", frame.t)))
-            bag.write("/thermal/camera_info", stamp_ns(frame.t),
-                      serialize_message(camera_info_msg(obs.camera.info, frame.t)))
-        d = obs.deposits
-        for k in np.argsort(d["t_land"]):
-            bag.write("/eruption/deposits", stamp_ns(d["t_land"][k]),
-                      serialize_message(Deposit(header=header(float(d["t_land"][k]), "vent"), id=int(d["id"][k]),
-                                                distance=float(d["distance"][k]))))
-    return len(d["id"])
+    record_offline(StreamConfig(scene=scene, seed=7, state_rate=5.0, marker_rate=1.0), path)
+    from ballistic_sim.physics.sampling import sample
+
+    return len(sample(scene, 7))
 
 
 def test_compare_simulation_with_the_synthetic_set(imported, tmp_path, capsys):

@@ -25,6 +25,8 @@ import numpy as np
 import yaml
 
 from ..recording import RecordingError
+from ..ros.conversions import camera_info_msg, image_msg, image_to_array
+from ..ros.conversions import to_ns as stamp_ns
 from .camera_info import CameraInfo
 
 __all__ = ["image_msg", "image_array", "camera_info_msg", "camera_info_from_msg", "tracks_messages",
@@ -39,14 +41,8 @@ DEPOSIT_TYPE = "ballistic_sim_msgs/msg/Deposit"
 FRAME_ID = "thermal_optical"
 OBSERVATION_NS = "/observation/thermal"
 DEFAULT_KELVIN_PER_COUNT = 0.04
-_DTYPES = {"16UC1": np.dtype("<u2"), "mono16": np.dtype("<u2"), "32FC1": np.dtype("<f4")}
 
 
-def stamp_ns(t: float) -> int:
-    from ..ros.conversions import to_time
-
-    s = to_time(t)
-    return s.sec * 1_000_000_000 + s.nanosec
 
 
 def camera_info_topic(image_topic: str) -> str:
@@ -60,44 +56,20 @@ def tracks_topic(image_topic: str) -> str:
 
 
 # -- messages -----------------------------------------------------------------------------------------
-def image_msg(image: np.ndarray, encoding: str, t: float, frame_id: str = FRAME_ID):
-    from sensor_msgs.msg import Image
-
-    from ..ros.conversions import header
-
-    a = np.ascontiguousarray(image, dtype=_DTYPES[encoding])
-    h, w = a.shape
-    msg = Image(header=header(t, frame_id), height=h, width=w, encoding=encoding, is_bigendian=0,
-                step=w * a.itemsize)
-    msg.data = a.tobytes()
-    return msg
 
 
 def image_array(msg, topic: str = "") -> tuple[np.ndarray, str]:
     """(array, encoding) of a thermal Image; ``mono16`` is returned as ``16UC1``."""
-    dtype = _DTYPES.get(msg.encoding)
-    if dtype is None:
+    if msg.encoding not in ("16UC1", "mono16", "32FC1"):
         raise RecordingError(f"{topic}: image encoding {msg.encoding!r} is not a thermal encoding "
                              "(16UC1, mono16 or 32FC1)")
-    if msg.is_bigendian:
-        dtype = dtype.newbyteorder(">")
-    row = msg.width * dtype.itemsize
-    if msg.step < row or len(msg.data) < msg.step * msg.height:
-        raise RecordingError(f"{topic}: image {msg.width} x {msg.height} {msg.encoding} with step {msg.step} "
-                             f"does not fit its {len(msg.data)} bytes")
-    raw = np.frombuffer(bytes(msg.data), dtype=np.uint8)[: msg.step * msg.height].reshape(msg.height, msg.step)
-    a = np.ascontiguousarray(raw[:, :row]).view(dtype).reshape(msg.height, msg.width)
-    return a.astype(dtype.newbyteorder("=")), ("16UC1" if msg.encoding == "mono16" else msg.encoding)
+    try:
+        image = image_to_array(msg)
+    except ValueError as e:
+        raise RecordingError(f"{topic}: {e}") from None
+    return image, ("16UC1" if msg.encoding == "mono16" else msg.encoding)
 
 
-def camera_info_msg(info: CameraInfo, t: float, frame_id: str = FRAME_ID):
-    from sensor_msgs.msg import CameraInfo as CameraInfoMsg
-
-    from ..ros.conversions import header
-
-    return CameraInfoMsg(header=header(t, frame_id), height=info.height, width=info.width,
-                         distortion_model=info.distortion_model, d=list(info.D), k=list(info.K),
-                         r=list(info.R), p=list(info.P))
 
 
 def camera_info_from_msg(msg) -> CameraInfo:
@@ -237,14 +209,14 @@ def write_import(out, stack=None, tracks: dict | None = None, camera_info: Camer
         if stack is not None:
             for t, image in stack.frames():
                 ns = stamp_ns(t)
-                bag.write(image_topic, ns, serialize_message(image_msg(image, stack.encoding, t, frame_id)))
-                bag.write(info_topic, ns, serialize_message(camera_info_msg(info, t, frame_id)))
+                bag.write(image_topic, ns, serialize_message(image_msg(t, image, stack.encoding, frame_id)))
+                bag.write(info_topic, ns, serialize_message(camera_info_msg(t, info, frame_id)))
                 while track_msgs and stamp_ns(track_msgs[0][0]) <= ns:
                     tk, msg = track_msgs.pop(0)
                     bag.write(tracks_name, stamp_ns(tk), serialize_message(msg))
         for tk, msg in track_msgs:
             if stack is None and info is not None:
-                bag.write(info_topic, stamp_ns(tk), serialize_message(camera_info_msg(info, tk, frame_id)))
+                bag.write(info_topic, stamp_ns(tk), serialize_message(camera_info_msg(tk, info, frame_id)))
             bag.write(tracks_name, stamp_ns(tk), serialize_message(msg))
     stats = bag.stats
     return {"topics": dict(stats.per_topic), "messages": stats.messages, "bytes": Path(out).stat().st_size}

@@ -11,14 +11,11 @@ from dataclasses import dataclass
 from rclpy.serialization import serialize_message
 
 from ..ros import topics
-from ..ros.conversions import to_time
+from ..ros.conversions import to_ns
 from ..ros.stream import EruptionStream, StreamConfig
 from .bag import BagStats, BagWriter
 
 
-def stamp_ns(t: float) -> int:
-    stamp = to_time(t)
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def recording_metadata(config: StreamConfig, scene_yaml: str, source: str) -> dict:
@@ -43,5 +40,5 @@ def record_offline(config: StreamConfig, path, compression: str = "zstd") -> Off
                 bag.add_topic(topic.name, topic.type_name, [topic.qos])
             if topic is topics.SCENE:
                 bag.add_metadata("ballistic_sim", recording_metadata(config, msg.data, "offline"))
-            bag.write(topic.name, stamp_ns(t), serialize_message(msg))
+            bag.write(topic.name, to_ns(t), serialize_message(msg))
     return OfflineResult(stats=bag.stats, wall_time_s=time.perf_counter() - start, counts=dict(stream.counts))

@@ -22,7 +22,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
 
 from ..ros import topics
-from ..ros.conversions import CLOUD_DTYPE, COLOURS, to_seconds
+from ..ros.conversions import CLOUD_DTYPE, COLOURS, image_to_array, to_seconds
 from . import RecordingError
 from .reader import Recording
 
@@ -30,7 +30,6 @@ TIMELINE = "sim_time"
 PALETTE = np.array([[c.r, c.g, c.b, c.a] for c in COLOURS]) * 255  # collision count 0..4+, as the markers
 FLASH_RGBA = (255, 255, 150, 255)
 DEPOSIT_RATE_HZ = 10.0  # how often the cumulative deposit cloud is re-logged
-IMAGE_DTYPES = {"16UC1": np.uint16, "32FC1": np.float32, "mono8": np.uint8, "mono16": np.uint16, "8UC1": np.uint8}
 
 
 def _colours(n_collisions: np.ndarray) -> np.ndarray:
@@ -83,11 +82,10 @@ def _collect(recording: Recording) -> _Collected:
             c.scene = yaml.safe_load(deserialize_message(m.data, String).data)
         else:
             msg = deserialize_message(m.data, Image)
-            dtype = IMAGE_DTYPES.get(msg.encoding)
-            if dtype is None:
-                raise RecordingError(f"{m.topic}: image encoding {msg.encoding!r} not supported "
-                                     f"(one of {', '.join(IMAGE_DTYPES)})")
-            frame = np.frombuffer(bytes(msg.data), dtype=dtype).reshape(msg.height, msg.width)
+            try:
+                frame = image_to_array(msg)
+            except ValueError as e:
+                raise RecordingError(f"{m.topic}: {e}") from None
             c.images[m.topic].append((to_seconds(msg.header.stamp), frame))
     return c
 

@@ -29,6 +29,12 @@ def to_time(t: float) -> Time:
     return Time(sec=int(sec), nanosec=int(nanosec))
 
 
+def to_ns(t: float) -> int:
+    """Sim seconds -> integer nanoseconds of the stamp (an MCAP log time)."""
+    stamp = to_time(t)
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def to_seconds(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
@@ -123,11 +129,13 @@ def cloud_to_array(msg: PointCloud2) -> np.ndarray:
 
 # -- thermal camera ---------------------------------------------------------------------------------
 THERMAL_FRAME_ID = "thermal_optical"  # the camera's optical frame (z forward, x right, y down)
+IMAGE_DTYPES = {"16UC1": np.dtype("<u2"), "mono16": np.dtype("<u2"), "32FC1": np.dtype("<f4"),
+                "mono8": np.dtype("u1")}
 
 
 def image_msg(t: float, image: np.ndarray, encoding: str, frame_id: str = THERMAL_FRAME_ID) -> Image:
     """A 16UC1 (counts) or 32FC1 (kelvin) frame; little-endian, rows contiguous."""
-    image = np.ascontiguousarray(image, dtype=np.uint16 if encoding == "16UC1" else np.float32)
+    image = np.ascontiguousarray(image, dtype=IMAGE_DTYPES[encoding])
     h, w = image.shape
     msg = Image(header=header(t, frame_id), height=h, width=w, encoding=encoding, is_bigendian=0,
                 step=w * image.itemsize)
@@ -143,9 +151,19 @@ def camera_info_msg(t: float, info, frame_id: str = THERMAL_FRAME_ID) -> CameraI
 
 
 def image_to_array(msg: Image) -> np.ndarray:
-    """Inverse of image_msg, for subscribers and tests."""
-    dtype = {"16UC1": np.uint16, "mono16": np.uint16, "32FC1": np.float32, "mono8": np.uint8}[msg.encoding]
-    return np.frombuffer(bytes(msg.data), dtype=dtype).reshape(msg.height, msg.width)
+    """Inverse of image_msg, for any row step and byte order; ValueError for a non-thermal encoding."""
+    dtype = IMAGE_DTYPES.get(msg.encoding)
+    if dtype is None:
+        raise ValueError(f"image encoding {msg.encoding!r} is not supported ({', '.join(IMAGE_DTYPES)})")
+    if msg.is_bigendian:
+        dtype = dtype.newbyteorder(">")
+    row = msg.width * dtype.itemsize
+    if msg.step < row or len(msg.data) < msg.step * msg.height:
+        raise ValueError(f"image {msg.width} x {msg.height} {msg.encoding} with step {msg.step} does not fit "
+                         f"its {len(msg.data)} bytes")
+    raw = np.frombuffer(bytes(msg.data), dtype=np.uint8)[: msg.step * msg.height].reshape(msg.height, msg.step)
+    a = np.ascontiguousarray(raw[:, :row]).view(dtype).reshape(msg.height, msg.width)
+    return a.astype(dtype.newbyteorder("="))
 
 
 # -- markers ----------------------------------------------------------------------------------------
