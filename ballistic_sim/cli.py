@@ -179,4 +179,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m ballistic_sim.cli`: run the package's own module, not this __main__ copy, so that the
+    # error classes the subcommands import (CliError, ...) are the ones main() catches
+    from ballistic_sim.cli import main as package_main
+
+    sys.exit(package_main())
