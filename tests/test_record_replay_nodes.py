@@ -20,7 +20,7 @@ pytest.importorskip("ballistic_sim_msgs.msg")
 
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
@@ -85,11 +85,10 @@ def recorder(args) -> subprocess.Popen:
                             text=True, stdin=subprocess.DEVNULL)
 
 
-@pytest.fixture(scope="module")
-def recorded(scene_file, tmp_path_factory):
-    out = tmp_path_factory.mktemp("recorded") / "recorded.mcap"
-    rec = recorder(["-o", str(out), "--stop-when-finished", "--rrd", str(out.with_suffix(".rrd"))])
-    node = eruption(scene_file, rtf=0.0)  # as fast as it goes: the recorder must keep up
+def record_live(scene_path, out, rtf: float, extra=()) -> str:
+    """`record --stop-when-finished` beside the `eruption` node until both exit; the recorder's output."""
+    rec = recorder(["-o", str(out), "--stop-when-finished", *extra])
+    node = eruption(scene_path, rtf=rtf)
     try:
         node_out = node.communicate(timeout=120)[0]
         rec_out = rec.communicate(timeout=60)[0]
@@ -99,6 +98,14 @@ def recorded(scene_file, tmp_path_factory):
                 p.kill()
     assert node.returncode == 0, node_out
     assert rec.returncode == 0, rec_out
+    return rec_out
+
+
+@pytest.fixture(scope="module")
+def recorded(scene_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("recorded") / "recorded.mcap"
+    # as fast as the node goes: the recorder must keep up
+    rec_out = record_live(scene_file, out, rtf=0.0, extra=["--rrd", str(out.with_suffix(".rrd"))])
     return out, rec_out
 
 
@@ -138,20 +145,18 @@ def test_a_signal_leaves_a_valid_indexed_file(scene_file, offline, tmp_path, sig
     context = Context()
     rclpy.init(context=context)
     watcher = rclpy.create_node("signal_watcher", context=context)
-    deposits = []
-    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
-    watcher.create_subscription(topics.DEPOSITS.type, topics.DEPOSITS.name, deposits.append, keep_all)
-    for t in (topics.BURSTS, topics.COLLISIONS):  # the node counts subscribers on every event topic
-        watcher.create_subscription(t.type, t.name, lambda _: None, keep_all)
+    status = []  # progress from the node's periodic status (not counted by wait_for_subscribers)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    watcher.create_subscription(topics.STATUS.type, topics.STATUS.name, status.append, latched)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(watcher)
     rec = recorder(["-o", str(out)])
-    node = eruption(scene_file, rtf=1.0, wait=2)  # starts once the recorder and the watcher are there
+    node = eruption(scene_file, rtf=1.0)  # starts once the recorder matched every data topic
     try:
         deadline = time.monotonic() + 60
-        while len(deposits) < 20 and time.monotonic() < deadline:  # well into the eruption, not at its end
-            executor.spin_once(timeout_sec=0.05)
-        assert deposits, "the eruption never started"
+        while not (status and status[-1].deposited >= 20) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)  # well into the eruption, not at its end
+        assert status and status[-1].deposited >= 20, "the eruption never got going"
         rec.send_signal(sig)
         rec_out = rec.communicate(timeout=30)[0]
     finally:
@@ -231,20 +236,11 @@ def test_thermal_camera_topics_through_the_node(tmp_path):
     offline_path = tmp_path / "offline.mcap"
     record_offline(StreamConfig(scene=scene, seed=scene.seed, state_rate=STATE_RATE), offline_path)
     out = tmp_path / "recorded.mcap"
-    rec = recorder(["-o", str(out), "--stop-when-finished"])
-    # 4x real time: at full speed 600 kB frames outrun the DDS transport here and the keep-last streams
-    # (/clock, states) start to drop; the event topics are keep-all and never do
-    node = eruption(scene_path, rtf=4.0)
-    try:
-        node_out = node.communicate(timeout=120)[0]
-        rec_out = rec.communicate(timeout=60)[0]
-    finally:
-        for p in (node, rec):
-            if p.poll() is None:
-                p.kill()
-    assert node.returncode == 0 and rec.returncode == 0, node_out + rec_out
+    record_live(scene_path, out, rtf=0.0)  # full speed, 600 kB frames: nothing may be lost either
     got, want = decoded(out), decoded(offline_path)
     assert len(want[topics.THERMAL_IMAGE.name]) == len(want[topics.THERMAL_INFO.name]) > 0
-    assert {k: len(v) for k, v in got.items()} == {k: len(v) for k, v in want.items()}
     for topic in want:
+        stamps = {t for t, _ in got[topic]}
+        lost = [t * 1e-9 for t, _ in want[topic] if t not in stamps]
+        assert not lost, f"{topic}: {len(lost)} of {len(want[topic])} lost, at {lost[:3]} ... {lost[-3:]} s"
         assert got[topic] == want[topic], topic

@@ -27,6 +27,7 @@ from .lifecycle import drain, ensure_log_dir
 from .stream import EruptionStream, StreamConfig
 
 CALLBACK_BUDGET_S = 0.02  # wall time per timer callback before yielding to services
+MATCH_GRACE_S = 0.5  # with wait_for_subscribers: start this long after the subscribers matched
 
 
 class ParameterError(ValueError):
@@ -136,6 +137,7 @@ class EruptionNode(Node):
         self.timeline = self.stream.timeline
         self.counts = self.stream.counts
         self._wall_start = None  # set when the stream starts (after waiting for subscribers)
+        self._ready_since = None
         self._sim_start = self.engine.origin
         self._paused_wall = 0.0
         self._pause_began = None
@@ -144,9 +146,14 @@ class EruptionNode(Node):
         self.pubs[topic.name].publish(msg)
 
     def _subscribers_ready(self) -> bool:
+        """`wait_for_subscribers` matched on every data topic: volatile topics deliver nothing to a
+        subscriber that matches late, so a recorder must be matched everywhere before the first item."""
         need = self.settings.wait_for_subscribers
-        return need == 0 or min(self.pubs[t.name].get_subscription_count()
-                                for t in (topics.BURSTS, topics.COLLISIONS, topics.DEPOSITS)) >= need
+        if need == 0:
+            return True
+        data = [t for t in topics.ERUPTION_TOPICS if t.name in self.pubs and t not in (topics.SCENE, topics.STATUS)
+                and (self.stream.thermal is not None or t not in (topics.THERMAL_IMAGE, topics.THERMAL_INFO))]
+        return min(self.pubs[t.name].get_subscription_count() for t in data) >= need
 
     def _sim_target(self, wall_now: float) -> float:
         rtf = self.settings.real_time_factor
@@ -160,6 +167,12 @@ class EruptionNode(Node):
         wall_now = time.monotonic()
         if self._wall_start is None:
             if not self._subscribers_ready():
+                self._ready_since = None
+                return
+            # the count is the publisher's view; give the subscribers' side a moment to match as well,
+            # or a volatile reader can miss the first samples
+            self._ready_since = self._ready_since or wall_now
+            if self.settings.wait_for_subscribers and wall_now - self._ready_since < MATCH_GRACE_S:
                 return
             self._wall_start = wall_now
         target = self._sim_target(wall_now)

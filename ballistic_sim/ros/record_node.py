@@ -34,6 +34,9 @@ from . import topics
 from .lifecycle import ensure_log_dir
 
 
+DRAINED_AFTER_S = 0.5  # no callback for this long: the subscription queues are empty
+
+
 def _request_qos(topic: topics.Topic) -> QoSProfile:
     """Lossless as far as the publisher allows: reliable, keep everything, latched where offered."""
     durability = topic.qos.durability if topic.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL \
@@ -54,6 +57,7 @@ class RecorderNode(Node):
         self._latest_ns: int | None = None
         self._seq = itertools.count()
         self._final_status: EruptionStatus | None = None
+        self._last_arrival = time.monotonic()
         self._topics = {t.name: t for t in selected}
         for t in selected:
             self.create_subscription(t.type, t.name, self._callback(t), _request_qos(t), raw=True)
@@ -61,7 +65,7 @@ class RecorderNode(Node):
 
     def _callback(self, topic: topics.Topic):
         def on_message(data: bytes) -> None:
-            now = time.monotonic()
+            now = self._last_arrival = time.monotonic()
             self.received[topic.name] += 1
             if not self.bag.has_topic(topic.name):
                 offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic.name)] or [topic.qos]
@@ -73,8 +77,8 @@ class RecorderNode(Node):
                 if status.finished:
                     self._final_status = status
             t = stamp_ns(topic.type_name, data)
-            if t is None:
-                t = self._latest_ns
+            if t is None:  # no stamp (the latched scene): the earliest time still waiting to be written
+                t = self._pending[0][0] if self._pending else self._latest_ns
             if t is None:
                 self._unstamped.append((topic.name, data, now))
                 return
@@ -101,8 +105,9 @@ class RecorderNode(Node):
             self.bag.write(name, log_ns, data)
         if self.stop_when_finished and self._final_status is not None and self._all_events_in():
             # the eruption node exits only once every reliable subscriber acknowledged all it sent:
-            # its publishers vanishing from the graph means everything is here
-            if not any(self.count_publishers(name) for name in self._topics):
+            # once its publishers are gone everything is in our queues; stop when those ran dry
+            if not any(self.count_publishers(name) for name in self._topics) and \
+                    time.monotonic() - self._last_arrival > DRAINED_AFTER_S:
                 self.done = True
 
     def _all_events_in(self) -> bool:

@@ -19,8 +19,11 @@ from ballistic_sim_msgs.msg import Burst, Collision, Deposit, EruptionStatus
 EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 # Late joiners (RViz, the recorder) get the last value.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# High-rate state: reliable with a history deep enough for a recorder to keep up at full speed.
+# High-rate state: reliable, with a history deep enough that a recorder beside a node running at full
+# speed loses nothing (it only fills while a subscriber lags behind).
 STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+# Thermal frames are ~600 kB: a shorter history bounds what a lagging subscriber can hold (~120 MB).
+FRAME_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @dataclass(frozen=True)
@@ -46,7 +49,7 @@ COLLISIONS = Topic("/eruption/collisions", Collision, EVENT_QOS)
 DEPOSITS = Topic("/eruption/deposits", Deposit, EVENT_QOS)
 STATUS = Topic("/eruption/status", EruptionStatus, LATCHED_QOS, deterministic=False)
 # only when the scene has a camera section: its frames at the camera's rate, in sim time
-THERMAL_IMAGE = Topic("/thermal/image_raw", Image, STREAM_QOS)
+THERMAL_IMAGE = Topic("/thermal/image_raw", Image, FRAME_QOS)
 THERMAL_INFO = Topic("/thermal/camera_info", CameraInfo, STREAM_QOS)
 
 ERUPTION_TOPICS = (CLOCK, SCENE, PARTICLES, MARKERS, BURSTS, COLLISIONS, DEPOSITS, STATUS, THERMAL_IMAGE,
