@@ -166,8 +166,10 @@ class CompiledEngine:
                                        rows, pairs, log_kind, log_ref, pf, pi, dup)
             if status != loop.ROOM:
                 break
-            if nearly_full(hk, qsize):
-                h, hk, qsize = grow_heap(h, hk, qsize)
+            if nearly_full(hk, qsize):  # drop the outdated rows first; grow only if it stays over half full
+                loop.purge(h, hk, qsize, I, cnt)
+                if 2 * int(qsize[0]) > hk.shape[0]:
+                    h, hk, qsize = grow_heap(h, hk, qsize)
             rows, pairs = _grown(rows, int(cnt[L.N_ROWS])), _grown(pairs, int(cnt[L.N_ROWS]))
             log_kind, log_ref = _grown(log_kind, int(cnt[L.N_LOG])), _grown(log_ref, int(cnt[L.N_LOG]))
         n_rows, n_log = int(cnt[L.N_ROWS]), int(cnt[L.N_LOG])

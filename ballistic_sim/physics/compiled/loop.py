@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .cells import link, place, unlink
@@ -28,7 +29,7 @@ from .layout import (AIRBORNE, AIRPOS, BURST, CELLS, COLLISION, COLLISIONS_ON, C
                      GUARDED, MASK, MASS, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, NCOLL, ORIGIN, PARTNER, PROCESSED, PX,
                      PY, PZ, RAD, REBUILDS, RESTITUTION, SLOT, STALE, STALE_CROSSINGS, STATUS, T0, THETA, VER, VX,
                      VY, VZ)
-from .queue import pop, push
+from .queue import HEADER, heapify, pop, push
 from .schedule import schedule_crossing, schedule_deposit, test_changed, test_new_layer
 
 OK, STORM, OVERFLOW, ROOM = 0, 1, 2, 3
@@ -199,6 +200,38 @@ def rebuild(now, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi):
     for k in range(n):  # adjacency changed arbitrarily: every neighbouring pair, once
         test_changed(air[k], now, True, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi)
     cnt[REBUILDS] += 1
+
+
+# -- heap upkeep -------------------------------------------------------------------------------------
+@njit(**FLAT)
+def purge(h, hk, qsize, I, cnt):
+    """Drop the queued rows that the versions have already outdated (they would only be popped and
+    skipped), counting them as the loop counts such pops, and restore heap order. The heap's order is
+    total over distinct rows (ties read all eight fields), so any heap of the same rows pops them in
+    the same sequence: purging changes no event, only memory and the cost of each heap operation.
+    Returns the number of rows dropped."""
+    n, m = qsize[0], 0
+    for k in range(n):
+        s = np.int64(hk[k, 1])
+        kind, a = int(h[s, 1]), int(h[s, 2])
+        if kind == CROSSING:
+            dead = I[a, CVER] != int(h[s, 4]) or I[a, STATUS] != AIRBORNE
+        elif kind == DEPOSIT:
+            dead = I[a, VER] != int(h[s, 4])
+        elif kind == COLLISION:
+            dead = I[a, VER] != int(h[s, 4]) or I[int(h[s, 3]), VER] != int(h[s, 5])
+        else:
+            dead = False
+        if dead:
+            cnt[STALE_CROSSINGS if kind == CROSSING else STALE] += 1
+            qsize[HEADER + qsize[2]] = s
+            qsize[2] += 1
+        else:
+            hk[m, 0], hk[m, 1] = hk[k, 0], hk[k, 1]
+            m += 1
+    qsize[0] = m
+    heapify(h, hk, qsize)
+    return n - m
 
 
 # -- the loop -----------------------------------------------------------------------------------------

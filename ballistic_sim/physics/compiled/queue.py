@@ -126,3 +126,27 @@ def pop(h, hk, size):
             k = child
         hk[k, 0], hk[k, 1] = lt, ls
     return top
+
+
+@njit(**FLAT)
+def heapify(h, hk, size):
+    """Restore heap order over the keys ``hk[:size[0]]`` (Floyd: sift every inner node down)."""
+    n = size[0]
+    for start in range((n - 2) // 4, -1, -1):
+        kt, ks = hk[start, 0], np.int64(hk[start, 1])
+        k = start
+        while True:
+            child = 4 * k + 1
+            if child >= n:
+                break
+            ct, cs = hk[child, 0], np.int64(hk[child, 1])
+            for j in range(child + 1, min(child + 4, n)):
+                jt, js = hk[j, 0], np.int64(hk[j, 1])
+                if _before(h, jt, js, ct, cs):
+                    child, ct, cs = j, jt, js
+            if not _before(h, ct, cs, kt, ks):
+                break
+            hk[k, 0], hk[k, 1] = ct, cs
+            k = child
+        hk[k, 0], hk[k, 1] = kt, ks
+
