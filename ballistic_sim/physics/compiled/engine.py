@@ -42,6 +42,7 @@ from .queue import grow_heap, nearly_full, new_heap
 BROADPHASES = ("cells", "none")
 CELL_FACTOR = 2.0
 CELL_MARGIN = 1e-3
+CELL_MAX_FACTOR = 8.0  # adaptive cells (loop.adapt_cells) stay within [d_max (1 + CELL_MARGIN), this x d_max]
 HEAP_ROWS = 4  # initial heap slots per particle (it grows while running, see queue.py)
 
 
@@ -73,6 +74,8 @@ class CompiledEngine:
         self.max_events = config.max_events or 1000 * n + 100_000
         d_max = float(initial.diameter.max()) if n else 1.0
         floor = d_max * (1.0 + CELL_MARGIN)
+        self.adaptive = cell_size is None
+        self.cell_bounds = (floor, CELL_MAX_FACTOR * d_max)
         if cell_size is None:
             cell_size = CELL_FACTOR * d_max
         if not cell_size >= floor:
@@ -80,8 +83,10 @@ class CompiledEngine:
                              f"({floor!r} m), got {cell_size!r}")
         self.cell_size = float(cell_size)
         g = config.gravity
+        self.theta_k = 0.0  # THETA / sqrt(cell size) when THETA follows adaptive cells
         if reframe_interval is None:
             reframe_interval = math.sqrt(3.0 * self.cell_size / g) if g > 0 else math.inf
+            self.theta_k = math.sqrt(3.0 / g) if g > 0 else math.inf
         self.reframe_interval = float(reframe_interval)
         self.now = self.origin
         self.now_local = 0.0
@@ -119,6 +124,7 @@ class CompiledEngine:
             "crossings": int(cnt[L.CROSSINGS]), "stale_crossings": int(cnt[L.STALE_CROSSINGS]),
             "rebuilds": int(cnt[L.REBUILDS]), "pair_tests": int(cnt[L.PAIR_TESTS]),
             "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": self._heap_capacity,
+            "cell_size_last": self._cell_size_last,
         }
         self.result = CompiledRun(landing=self._land, collision_rows=rows[:n_rows], collision_pairs=pairs[:n_rows],
                                   n_collisions=self.n_collisions, log_kind=log_kind[:n_log],
@@ -151,9 +157,10 @@ class CompiledEngine:
         pf[[L.G_, L.GROUND, L.RESTITUTION, L.ELASTIC_BELOW, L.ORIGIN, L.THETA]] = (
             cfg.gravity, cfg.ground_z, cfg.restitution, cfg.elastic_below, self.origin, self.reframe_interval)
         pf[L.CELL_X:L.CELL_Z + 1] = self.cell_size
+        pf[[L.CELL_MIN, L.CELL_MAX, L.THETA_K]] = (*self.cell_bounds, self.theta_k)
         pi = np.zeros(L.PI_SIZE, dtype=np.int64)
-        pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK]] = (int(cfg.collisions), int(cells), self.max_events,
-                                                                buckets - 1)
+        pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK, L.ADAPT]] = (
+            int(cfg.collisions), int(cells), self.max_events, buckets - 1, int(self.adaptive))
         land = self._land = np.full((n, 8), np.nan)
         n_rows0, n_log0 = max(16, n // 4), 3 * n + n_bursts + 16
         head, air, cand = np.full(buckets, L.EMPTY, dtype=np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64)
@@ -173,7 +180,7 @@ class CompiledEngine:
             rows, pairs = _grown(rows, int(cnt[L.N_ROWS])), _grown(pairs, int(cnt[L.N_ROWS]))
             log_kind, log_ref = _grown(log_kind, int(cnt[L.N_LOG])), _grown(log_ref, int(cnt[L.N_LOG]))
         n_rows, n_log = int(cnt[L.N_ROWS]), int(cnt[L.N_LOG])
-        self._heap_capacity = int(hk.shape[0])
+        self._heap_capacity, self._cell_size_last = int(hk.shape[0]), float(pf[L.CELL_X])
         return F, I, cnt, (status, t_storm, rows, pairs, n_rows, log_kind, log_ref, n_log)
 
     # -- replay ------------------------------------------------------------------------------------------

@@ -17,17 +17,21 @@ FA_ROWS = F_FIELDS + 2
 # airborne list, a scratch mark, collisions so far
 VER, STATUS, PARTNER, CVER, CX, CY, CZ, NXT, PRV, SLOT, AIRPOS, DONE, NCOLL = range(13)
 I_COLUMNS = 13
-# float parameters (pf): physics, clock origin, frame rebuild interval, frame reference time, cell sizes
+# float parameters (pf): physics, clock origin, frame rebuild interval, frame reference time, cell sizes,
+# adaptive cells (loop.adapt_cells): bounds of the cell size and THETA / sqrt(cell size) (0: THETA fixed)
 G_, GROUND, RESTITUTION, ELASTIC_BELOW, ORIGIN, THETA, FRAME_T, CELL_X, CELL_Y, CELL_Z = range(10)
-PF_SIZE = 10
-# integer parameters (pi)
-COLLISIONS_ON, CELLS, MAX_EVENTS, MASK = range(4)
-PI_SIZE = 4
+CELL_MIN, CELL_MAX, THETA_K = 10, 11, 12
+PF_SIZE = 13
+# integer parameters (pi): ADAPT: resize the cells at each rebuild
+COLLISIONS_ON, CELLS, MAX_EVENTS, MASK, ADAPT = range(5)
+PI_SIZE = 5
 # counters (cnt)
 # (N_ROWS, N_LOG: collision rows and log entries written so far, so that the loop can pause and resume)
 PROCESSED, STALE, GUARDED, CROSSINGS, STALE_CROSSINGS, REBUILDS, N_AIR, PAIR_TESTS, DUPLICATES = range(9)
 N_ROWS, N_LOG = 9, 10
-N_COUNTERS = 11
+# (MARK_CROSSINGS, MARK_TESTS: CROSSINGS and PAIR_TESTS at the last rebuild, for adapt_cells)
+MARK_CROSSINGS, MARK_TESTS = 11, 12
+N_COUNTERS = 13
 # event kinds (crossings sort first at an instant, see loop.py) and particle status
 BURST, DEPOSIT, COLLISION, CROSSING = 0, 1, 2, -1
 PENDING, AIRBORNE, DEPOSITED = 0, 1, 2

@@ -24,10 +24,11 @@ from numba import njit
 
 from .cells import link, place, unlink
 from .kernels import FLAT, advance, dot_blas, respond
-from .layout import (AIRBORNE, AIRPOS, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, CX,
+from .layout import (ADAPT, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, MARK_CROSSINGS, MARK_TESTS, THETA_K,
+                     AIRBORNE, AIRPOS, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, CX,
                      DEPOSIT, DEPOSITED, DONE, DUPLICATES, ELASTIC_BELOW, EMPTY, F_FIELDS, FRAME_T, G_, GROUND,
                      GUARDED, MASK, MASS, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, NCOLL, ORIGIN, PARTNER, PROCESSED, PX,
-                     PY, PZ, RAD, REBUILDS, RESTITUTION, SLOT, STALE, STALE_CROSSINGS, STATUS, T0, THETA, VER, VX,
+                     PY, PZ, RAD, REBUILDS, RESTITUTION, SLOT, STALE, STALE_CROSSINGS, PAIR_TESTS, STATUS, T0, THETA, VER, VX,
                      VY, VZ)
 from .queue import HEADER, heapify, pop, push
 from .schedule import schedule_crossing, schedule_deposit, test_changed, test_new_layer
@@ -184,11 +185,47 @@ def on_crossing(i, code, t, F, I, head, cand, h, hk, qsize, cnt, pf, pi):
     schedule_crossing(i, t, F, I, h, hk, qsize, pf)
 
 
+# Adaptive cells: per particle and second, crossings go as 1/s with the cell size s and pair tests about
+# as s^P (P ~ 2-2.5: 27 cells of s^3, less the fixed share); with a crossing costing ~10 pair tests
+# (measured: 0.7-2 us against 0.1-0.13 us on a 2-core Xeon), the cost a C + b T is least when
+# a C = P b T, so each rebuild scales s by (K C / T)^(1 / (1 + P)), K = a / (P b) = 4, from the
+# counts since the last rebuild; the step is damped to [1/2, 2] and s kept in [CELL_MIN, CELL_MAX].
+ADAPT_K, ADAPT_POWER = 4.0, 1.0 / 3.5
+
+
+@njit(**FLAT)
+def adapt_cells(cnt, pf):
+    crossings, tests = cnt[CROSSINGS] - cnt[MARK_CROSSINGS], cnt[PAIR_TESTS] - cnt[MARK_TESTS]
+    if crossings == 0 and tests == 0:
+        return
+    step = (ADAPT_K * crossings / tests) ** ADAPT_POWER if tests > 0 else 2.0
+    size = pf[CELL_X] * min(max(step, 0.5), 2.0)
+    size = min(max(size, pf[CELL_MIN]), pf[CELL_MAX])
+    pf[CELL_X] = pf[CELL_Y] = pf[CELL_Z] = size
+    if pf[THETA_K] > 0.0:
+        pf[THETA] = pf[THETA_K] * math.sqrt(size)
+
+
+@njit(**FLAT)
+def too_coarse(cnt, pf):
+    """Adaptive cells: rebuild before THETA is up when the counts since the last rebuild would halve
+    the cells (pair tests > 45 crossings, see ADAPT_K) and already outweigh a rebuild (64 tests per
+    airborne bomb): a dense burst is not left to crowd coarse cells until the next frame rebuild."""
+    if pf[CELL_X] <= pf[CELL_MIN]:
+        return False
+    tests = cnt[PAIR_TESTS] - cnt[MARK_TESTS]
+    return tests > 64 * cnt[N_AIR] and tests * 0.5 ** (1.0 / ADAPT_POWER) > ADAPT_K * (cnt[CROSSINGS] - cnt[MARK_CROSSINGS])
+
+
 @njit(**FLAT)
 def rebuild(now, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi):
-    """New free-fall reference time T = now: re-book every airborne bomb and test all neighbours."""
+    """New free-fall reference time T = now (and, adaptive, a new cell size): re-book every airborne
+    bomb and test all neighbours."""
     n = cnt[N_AIR]
     pf[FRAME_T] = now
+    if pi[ADAPT]:
+        adapt_cells(cnt, pf)
+        cnt[MARK_CROSSINGS], cnt[MARK_TESTS] = cnt[CROSSINGS], cnt[PAIR_TESTS]
     for k in range(n):
         head[I[air[k], SLOT]] = EMPTY
     for k in range(n):
@@ -270,7 +307,7 @@ def run(F, I, head, air, FA, cand, h, hk, qsize, cnt, members, mstart, land, row
                     and tau == dup[6]):
                 cnt[DUPLICATES] += 1
                 continue
-        if cells and t - pf[FRAME_T] > pf[THETA]:
+        if cells and (t - pf[FRAME_T] > pf[THETA] or (pi[ADAPT] and too_coarse(cnt, pf))):
             if cnt[N_AIR] == 0:
                 pf[FRAME_T] = t
             else:

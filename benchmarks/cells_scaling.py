@@ -1,0 +1,113 @@
+"""Cost per event against N, this checkout against another revision, in one invocation.
+
+Each run is a fresh process (``--worker``) that times ``CompiledEngine.run()`` alone (after a warm-up
+on a tiny scene, so no compilation is timed) and reports its peak numpy memory (tracemalloc). The
+baseline revision is exported with ``git archive`` to a temporary folder and run from there (its own
+numba cache: its first run compiles). Runs alternate baseline/current, so that a noisy, shared
+machine affects both alike; each figure is the median of ``--repeat`` runs.
+
+    .venv/bin/python benchmarks/cells_scaling.py --baseline HEAD~3 --scene 20x100 --scene 2000x10
+    .venv/bin/python benchmarks/cells_scaling.py --baseline none --scene 2000x100 --repeat 1   # current only
+
+A scene ``PxB`` is Table 2 with P bombs per burst and B bursts (``2000x100`` is the 2e5 scene of
+benchmarks/speed.py). ``--mode cells|none`` picks the broad phase.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def worker(per_burst: int, bursts: int, mode: str) -> dict:
+    import time
+    import tracemalloc
+
+    from ballistic_sim.physics.compiled.engine import CompiledEngine
+    from ballistic_sim.physics.engine import EngineConfig
+    from ballistic_sim.physics.sampling import sample
+    from ballistic_sim.physics.scene import load_scene
+
+    def scene(p, b):
+        return load_scene(ROOT / "config" / "stromboli_table2.yaml",
+                          [f"bursts.particles_per_burst.mean={p}", f"bursts.last_burst_time={b * 0.1!r}"])
+
+    tiny = scene(5, 3)
+    CompiledEngine(sample(tiny, 1), EngineConfig.from_scene(tiny), mode).run()
+    sc = scene(per_burst, bursts)
+    initial, config = sample(sc, 1), EngineConfig.from_scene(sc)
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    engine = CompiledEngine(initial, config, mode)
+    start = time.perf_counter()
+    engine.run()
+    wall = time.perf_counter() - start
+    peak = tracemalloc.get_traced_memory()[1] - base
+    n, events = len(initial), engine.processed
+    return {"particles": n, "events": events, "wall_s": wall, "us_per_event": 1e6 * wall / events,
+            "events_per_s": events / wall, "peak_bytes_per_particle": peak / n, "counters": engine.counters}
+
+
+def run_one(src: Path, per_burst: int, bursts: int, mode: str, timeout: float) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(src))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", f"{per_burst}x{bursts}", "--mode", mode]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout, check=True, cwd=src)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def export(rev: str, into: Path) -> Path:
+    archive = subprocess.run(["git", "archive", rev, "ballistic_sim", "config"], cwd=ROOT, capture_output=True,
+                             check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+    return into
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--worker", metavar="PxB", help=argparse.SUPPRESS)
+    ap.add_argument("--baseline", default="HEAD", help="git revision to compare against, or 'none'")
+    ap.add_argument("--scene", action="append", metavar="PxB", help="bombs per burst x bursts (repeatable)")
+    ap.add_argument("--mode", default="cells", choices=("cells", "none"))
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per run")
+    args = ap.parse_args()
+    if args.worker:
+        p, b = map(int, args.worker.split("x"))
+        print(json.dumps(worker(p, b, args.mode)))
+        return
+    scenes = args.scene or ["20x100", "200x100", "2000x10"]
+    with tempfile.TemporaryDirectory() as tmp:
+        sources = {"current": ROOT}
+        if args.baseline != "none":
+            sources = {f"baseline ({args.baseline})": export(args.baseline, Path(tmp)), **sources}
+        results = []
+        for spec in scenes:
+            p, b = map(int, spec.split("x"))
+            runs = {name: [] for name in sources}
+            for _ in range(args.repeat):
+                for name, src in sources.items():
+                    runs[name].append(run_one(src, p, b, args.mode, args.timeout))
+            for name, rs in runs.items():
+                med = statistics.median(r["wall_s"] for r in rs)
+                r = rs[0]
+                row = {"scene": spec, "code": name, "particles": r["particles"], "events": r["events"],
+                       "wall_s": med, "us_per_event": 1e6 * med / r["events"], "events_per_s": r["events"] / med,
+                       "peak_bytes_per_particle": max(x["peak_bytes_per_particle"] for x in rs),
+                       "walls_s": [x["wall_s"] for x in rs], "counters": r["counters"]}
+                results.append(row)
+                print(f"{spec:>9s} N={row['particles']:7d} {name:22s} events={row['events']:8d} "
+                      f"wall={med:8.3f} s  {row['us_per_event']:7.1f} us/event  {row['events_per_s']:9.0f} events/s  "
+                      f"peak {row['peak_bytes_per_particle'] / 1e3:6.2f} kB/particle  crossings={r['counters']['crossings']}"
+                      f" tests={r['counters']['pair_tests']}", flush=True)
+    print(json.dumps(results))
+
+
+if __name__ == "__main__":
+    main()
