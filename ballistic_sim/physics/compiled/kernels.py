@@ -98,10 +98,10 @@ def contact_time(drx, dry, drz, dvx, dvy, dvz, sigma):
 
 
 @njit(**INLINE)
-def contact_time_lanes(drx, dry, drz, dvx, dvy, dvz, sigma):
-    """``contact_time`` without branches (selects instead), so that loops over pairs vectorise: the
-    same operations on the same values, so the same result bit for bit (sqrt of a negative discriminant
-    gives NaN, and that root is not selected)."""
+def contact_possible(drx, dry, drz, dvx, dvy, dvz, sigma):
+    """Whether ``contact_time`` returns a root (not inf) for this pair, but without its square root and
+    division: the same operations up to the discriminant, then its three conditions (branch-free, so
+    that loops over pairs vectorise); whether the root comes in time is the caller's test."""
     b = dot_einsum(drx, dry, drz, dvx, dvy, dvz)
     s2 = sigma * sigma
     c = dot_einsum(drx, dry, drz, drx, dry, drz) - s2
@@ -109,9 +109,7 @@ def contact_time_lanes(drx, dry, drz, dvx, dvy, dvz, sigma):
     cy = drz * dvx - drx * dvz
     cz = drx * dvy - dry * dvx
     disc = dot_einsum(dvx, dvy, dvz, dvx, dvy, dvz) * s2 - dot_einsum(cx, cy, cz, cx, cy, cz)
-    root = maximum0(c / (-b + math.sqrt(disc)))
-    hit = (b < 0.0) & (disc >= 0.0) & (c >= NEG_TOL2 * s2)
-    return root if hit else math.inf
+    return (b < 0.0) & (disc >= 0.0) & (c >= NEG_TOL2 * s2)
 
 
 @njit(**INLINE)

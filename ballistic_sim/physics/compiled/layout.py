@@ -9,9 +9,9 @@ T0, PX, PY, PZ, VX, VY, VZ, RAD, MASS, TLAND = range(10)
 F_COLUMNS = 10
 F_FIELDS = F_COLUMNS  # the fields mirrored in FA
 # FA (all-pairs broad phase): the F columns of the airborne particles, one column per place in the
-# airborne list (contiguous per field, for vector loops), and two scratch rows: contact time, root
-HIT_T, HIT_TAU = F_FIELDS, F_FIELDS + 1
-FA_ROWS = F_FIELDS + 2
+# airborne list (contiguous per field, for vector loops), and a scratch row: 0 where a contact is possible
+HIT_T = F_FIELDS
+FA_ROWS = F_FIELDS + 1
 # I columns: version (validates deposits and contacts), status, partner of the last collision (-1 if the
 # anchor is not a collision), crossing version, booked cell, bucket list links and slot, place in the
 # airborne list, a scratch mark, collisions so far

@@ -15,8 +15,8 @@ import math
 from numba import njit
 
 from .cells import bucket, next_crossing
-from .kernels import FLAT, advance, contact_time, contact_time_lanes, time_to_ground
-from .layout import (HIT_T, HIT_TAU, CELLS, COLLISION, CROSSING, CVER, CX, DEPOSIT, DONE, EMPTY, G_, GROUND, MASK,
+from .kernels import FLAT, advance, contact_possible, contact_time, time_to_ground
+from .layout import (HIT_T, CELLS, COLLISION, CROSSING, CVER, CX, DEPOSIT, DONE, EMPTY, G_, GROUND, MASK,
                      N_AIR, NXT, PAIR_TESTS, PARTNER, PX, PY, PZ, RAD, T0, TLAND, VER, VX, VY, VZ)
 from .queue import push
 
@@ -66,9 +66,11 @@ def test_candidates(c, n_cand, now, F, I, cand, h, hk, qsize, cnt, pf):
 def test_all(c, now, F, I, air, FA, h, hk, qsize, cnt, pf):
     """All-pairs broad phase: c (anchored at ``now``, the latest anchor of all) against every airborne
     particle. Same roots and pushes as ``test_candidates`` over the non-DONE airborne list, bit for bit,
-    but computed in two passes: a branch-free loop over the column-wise mirror FA (contiguous, so LLVM
-    vectorises it; vector lanes round exactly as scalar code, no fast-math) writes each pair's contact
-    time, and a scalar pass pushes the few hits."""
+    but in two passes: a branch-free loop over the column-wise mirror FA (contiguous, so LLVM
+    vectorises it; vector lanes round exactly as scalar code, no fast-math) evaluates the conditions
+    under which ``contact_time`` has a root (approaching, discriminant >= 0, not separated beyond the
+    tolerance) without its square root and division, and marks the pairs that meet them; a scalar
+    pass computes the root of those few with ``contact_time`` itself and pushes the hits."""
     g = pf[G_]
     n = cnt[N_AIR]
     t0c, xc, yc, zc = F[c, T0], F[c, PX], F[c, PY], F[c, PZ]
@@ -81,21 +83,25 @@ def test_all(c, now, F, I, air, FA, h, hk, qsize, cnt, pf):
         ax, ay, az, avz = advance(xp, yp, zp, vxp, vyp, vzp, t_ref - t0p, g)
         later = t0p < t_ref  # as test_candidates: advancing only a particle anchored before t_ref
         xp, yp, zp, vzp = (ax if later else xp), (ay if later else yp), (az if later else zp), (avz if later else vzp)
-        tau = contact_time_lanes(xc - xp, yc - yp, zc - zp, vxc - vxp, vyc - vyp, vzc - vzp, rc + FA[RAD, k])
-        t_hit = t_ref + tau
-        ok = (t_hit < min(tlc, FA[TLAND, k])) & (t_hit >= now)
-        FA[HIT_T, k] = t_hit if ok else math.inf
-        FA[HIT_TAU, k] = tau
+        FA[HIT_T, k] = 0.0 if contact_possible(xc - xp, yc - yp, zc - zp, vxc - vxp, vyc - vyp, vzc - vzp,
+                                               rc + FA[RAD, k]) else math.inf
     cnt[PAIR_TESTS] += n
     for k in range(n):
-        t_hit = FA[HIT_T, k]
-        if t_hit == math.inf:
+        if FA[HIT_T, k] != 0.0:
             continue
         p = air[k]
         if I[p, DONE] or (I[c, PARTNER] == p and I[p, PARTNER] == c):
             continue
-        a, b = (c, p) if c < p else (p, c)
-        push(h, hk, qsize, t_hit, COLLISION, a, b, I[a, VER], I[b, VER], max(t0c, FA[T0, k]), FA[HIT_TAU, k])
+        t0p = FA[T0, k]
+        t_ref = max(t0c, t0p)
+        xp, yp, zp, vzp = FA[PX, k], FA[PY, k], FA[PZ, k], FA[VZ, k]
+        if t0p < t_ref:
+            xp, yp, zp, vzp = advance(xp, yp, zp, FA[VX, k], FA[VY, k], vzp, t_ref - t0p, g)
+        tau = contact_time(xc - xp, yc - yp, zc - zp, vxc - FA[VX, k], vyc - FA[VY, k], vzc - vzp, rc + FA[RAD, k])
+        t_hit = t_ref + tau
+        if t_hit < min(tlc, FA[TLAND, k]) and t_hit >= now:
+            a, b = (c, p) if c < p else (p, c)
+            push(h, hk, qsize, t_hit, COLLISION, a, b, I[a, VER], I[b, VER], t_ref, tau)
 
 
 @njit(**FLAT)
