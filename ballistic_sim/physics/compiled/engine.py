@@ -210,12 +210,16 @@ class CompiledEngine:
 
 
 def _grown(a: np.ndarray, used: int) -> np.ndarray:
-    """``a`` with room for twice as many rows (the first ``used`` kept); room only where it is full."""
+    """``a`` with room for a quarter more rows (the first ``used`` kept); room only where it is full.
+
+    Grown in place (``ndarray.resize``: realloc, which moves large blocks by remapping pages), so the
+    old and the new array never coexist: the collision rows, most of a dense run's memory, peak at
+    1.25x what they hold rather than 3x. ``a`` must own its data and have no views (it is the
+    engine's own buffer, passed only to the loop)."""
     if used < a.shape[0]:
         return a
-    out = np.empty((2 * a.shape[0],) + a.shape[1:], dtype=a.dtype)
-    out[:used] = a[:used]
-    return out
+    a.resize((a.shape[0] + max(16, a.shape[0] // 4),) + a.shape[1:], refcheck=False)
+    return a
 
 
 def collision_event(row: np.ndarray, i: int, j: int, burst: np.ndarray) -> CollisionEvent:
