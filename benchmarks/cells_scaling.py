@@ -3,7 +3,9 @@
 Each run is a fresh process (``--worker``) that times ``CompiledEngine.run()`` alone (after a warm-up
 on a tiny scene, so no compilation is timed) and reports its peak numpy memory (tracemalloc). The
 baseline revision is exported with ``git archive`` to a temporary folder and run from there (its own
-numba cache: its first run compiles). Runs alternate baseline/current, so that a noisy, shared
+numba cache: its first run compiles). Memory: the run's peak resident set above the process's size
+before it (ru_maxrss), and the peak of numpy's allocations (tracemalloc, which counts an array grown in
+place by realloc twice for a moment, so it overstates buffers grown that way). Runs alternate baseline/current, so that a noisy, shared
 machine affects both alike; each figure is the median of ``--repeat`` runs.
 
     .venv/bin/python benchmarks/cells_scaling.py --baseline HEAD~3 --scene 20x100 --scene 2000x10
@@ -27,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def worker(per_burst: int, bursts: int, mode: str) -> dict:
+    import resource
     import time
     import tracemalloc
 
@@ -43,6 +46,8 @@ def worker(per_burst: int, bursts: int, mode: str) -> dict:
     CompiledEngine(sample(tiny, 1), EngineConfig.from_scene(tiny), mode).run()
     sc = scene(per_burst, bursts)
     initial, config = sample(sc, 1), EngineConfig.from_scene(sc)
+    with open("/proc/self/statm") as f:
+        rss0 = int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
     tracemalloc.start()
     base = tracemalloc.get_traced_memory()[0]
     engine = CompiledEngine(initial, config, mode)
@@ -50,9 +55,11 @@ def worker(per_burst: int, bursts: int, mode: str) -> dict:
     engine.run()
     wall = time.perf_counter() - start
     peak = tracemalloc.get_traced_memory()[1] - base
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - rss0
     n, events = len(initial), engine.processed
     return {"particles": n, "events": events, "wall_s": wall, "us_per_event": 1e6 * wall / events,
-            "events_per_s": events / wall, "peak_bytes_per_particle": peak / n, "counters": engine.counters}
+            "events_per_s": events / wall, "peak_bytes_per_particle": peak / n,
+            "peak_rss_per_particle": rss / n, "counters": engine.counters}
 
 
 def run_one(src: Path, per_burst: int, bursts: int, mode: str, timeout: float) -> dict:
@@ -100,11 +107,12 @@ def main() -> None:
                 row = {"scene": spec, "code": name, "particles": r["particles"], "events": r["events"],
                        "wall_s": med, "us_per_event": 1e6 * med / r["events"], "events_per_s": r["events"] / med,
                        "peak_bytes_per_particle": max(x["peak_bytes_per_particle"] for x in rs),
+                       "peak_rss_per_particle": max(x["peak_rss_per_particle"] for x in rs),
                        "walls_s": [x["wall_s"] for x in rs], "counters": r["counters"]}
                 results.append(row)
                 print(f"{spec:>9s} N={row['particles']:7d} {name:22s} events={row['events']:8d} "
                       f"wall={med:8.3f} s  {row['us_per_event']:7.1f} us/event  {row['events_per_s']:9.0f} events/s  "
-                      f"peak {row['peak_bytes_per_particle'] / 1e3:6.2f} kB/particle  crossings={r['counters']['crossings']}"
+                      f"peak RSS {row['peak_rss_per_particle'] / 1e3:6.2f} kB/particle (numpy {row['peak_bytes_per_particle'] / 1e3:.2f})  crossings={r['counters']['crossings']}"
                       f" tests={r['counters']['pair_tests']}", flush=True)
     print(json.dumps(results))
 

@@ -11,18 +11,23 @@ Broad phases:
 - ``"cells"``: event-driven cell lists in the free-fall frame (cells.py); O(log N) + O(neighbours)
   per event, plus the crossing events (about ``|v| / cell_size`` per bomb and second).
 
-Cell size (cells): ``CELL_FACTOR`` times the scene's largest diameter, never below the largest
-diameter times ``1 + CELL_MARGIN`` (the margin keeps contacts clear of rounding in crossing times).
-Frame reference time: rebuilt every ``reframe_interval`` s (default ``sqrt(3 cell_z / g)``, which
-balances the rebuild cost against the extra crossings of an aging frame, see loop.py).
+Cell size (cells): ``cell_size`` fixes it (cubic); by default it starts at ``CELL_FACTOR`` times the
+scene's largest diameter and adapts at each frame rebuild to the crossings and pair tests counted
+since the last one (loop.adapt_cells: fewer crossings or fewer pair tests, whichever costs more; tall
+cells where bombs cross z faces more often), within ``[1 + CELL_MARGIN, CELL_MAX_FACTOR]`` times the
+largest diameter (the margin keeps contacts clear of rounding in crossing times); a dense burst
+triggers a rebuild early (loop.too_coarse). Frame reference time: rebuilt every ``reframe_interval``
+s (default ``sqrt(3 cell_z / g)``, following cell_z, which balances the rebuild cost against the extra
+crossings of an aging frame, see loop.py).
 
 Memory, per particle (about 0.75 kB; N = 2e6 needs ~1.5 GB plus the collision rows): state F 80 B
 and I 104 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
 bucket heads 16-32 B (int64, load 1/4 to 1/2, cells only) or the column-wise copy of the airborne
-anchors 96 B (all pairs only), the event heap 88 B a slot (64 B row, 16 B key, 8 B free list) with at
-least 4 slots per bomb (deposit, crossing, pending contacts, outdated rows not yet popped), grown by
-doubling when 3/4 full, the event log 9 B an event (~3 an bomb). Each collision adds a 248-byte row
-(29 floats, 2 ids).
+anchors 88 B (all pairs only), the event heap 88 B a slot (64 B row, 16 B key, 8 B free list) with at
+least 4 slots per bomb (deposit, crossing, pending contacts, outdated rows not yet popped); when it is
+3/4 full, the outdated rows are purged (loop.purge) and it doubles only if still over half full. The
+event log is 9 B an event (~3 a bomb). Each collision adds a 248-byte row
+(29 floats, 2 ids), in buffers grown in place by a quarter (no copy: realloc remaps pages).
 """
 from __future__ import annotations
 
@@ -124,7 +129,8 @@ class CompiledEngine:
             "crossings": int(cnt[L.CROSSINGS]), "stale_crossings": int(cnt[L.STALE_CROSSINGS]),
             "rebuilds": int(cnt[L.REBUILDS]), "pair_tests": int(cnt[L.PAIR_TESTS]),
             "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": self._heap_capacity,
-            "cell_size_last": self._cell_size_last,
+            "cell_size_last": self._cell_size_last,  # (x, y, z) in m, adaptive cells
+            "axis_crossings": cnt[L.AXIS_CROSSINGS:L.AXIS_CROSSINGS + 3].tolist(),
         }
         self.result = CompiledRun(landing=self._land, collision_rows=rows[:n_rows], collision_pairs=pairs[:n_rows],
                                   n_collisions=self.n_collisions, log_kind=log_kind[:n_log],
@@ -180,7 +186,7 @@ class CompiledEngine:
             rows, pairs = _grown(rows, int(cnt[L.N_ROWS])), _grown(pairs, int(cnt[L.N_ROWS]))
             log_kind, log_ref = _grown(log_kind, int(cnt[L.N_LOG])), _grown(log_ref, int(cnt[L.N_LOG]))
         n_rows, n_log = int(cnt[L.N_ROWS]), int(cnt[L.N_LOG])
-        self._heap_capacity, self._cell_size_last = int(hk.shape[0]), float(pf[L.CELL_X])
+        self._heap_capacity, self._cell_size_last = int(hk.shape[0]), pf[L.CELL_X:L.CELL_Z + 1].tolist()
         return F, I, cnt, (status, t_storm, rows, pairs, n_rows, log_kind, log_ref, n_log)
 
     # -- replay ------------------------------------------------------------------------------------------

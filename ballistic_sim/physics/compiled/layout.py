@@ -29,9 +29,10 @@ PI_SIZE = 5
 # (N_ROWS, N_LOG: collision rows and log entries written so far, so that the loop can pause and resume)
 PROCESSED, STALE, GUARDED, CROSSINGS, STALE_CROSSINGS, REBUILDS, N_AIR, PAIR_TESTS, DUPLICATES = range(9)
 N_ROWS, N_LOG = 9, 10
-# (MARK_CROSSINGS, MARK_TESTS: CROSSINGS and PAIR_TESTS at the last rebuild, for adapt_cells)
-MARK_CROSSINGS, MARK_TESTS = 11, 12
-N_COUNTERS = 13
+# (MARK_CROSSINGS, MARK_TESTS: CROSSINGS and PAIR_TESTS at the last rebuild, for adapt_cells;
+# AXIS_CROSSINGS + axis: crossings of x, y, z faces, and MARK_AXIS + axis their counts at the last rebuild)
+MARK_CROSSINGS, MARK_TESTS, AXIS_CROSSINGS, MARK_AXIS = 11, 12, 13, 16
+N_COUNTERS = 19
 # event kinds (crossings sort first at an instant, see loop.py) and particle status
 BURST, DEPOSIT, COLLISION, CROSSING = 0, 1, 2, -1
 PENDING, AIRBORNE, DEPOSITED = 0, 1, 2

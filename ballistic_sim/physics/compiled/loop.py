@@ -24,7 +24,7 @@ from numba import njit
 
 from .cells import link, place, unlink
 from .kernels import FLAT, advance, dot_blas, respond
-from .layout import (ADAPT, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, MARK_CROSSINGS, MARK_TESTS, THETA_K,
+from .layout import (ADAPT, AXIS_CROSSINGS, MARK_AXIS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, MARK_CROSSINGS, MARK_TESTS, THETA_K,
                      AIRBORNE, AIRPOS, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, CX,
                      DEPOSIT, DEPOSITED, DONE, DUPLICATES, ELASTIC_BELOW, EMPTY, F_FIELDS, FRAME_T, G_, GROUND,
                      GUARDED, MASK, MASS, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, NCOLL, ORIGIN, PARTNER, PROCESSED, PX,
@@ -178,6 +178,7 @@ def on_collision(i, j, rows, r, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf
 @njit(**FLAT)
 def on_crossing(i, code, t, F, I, head, cand, h, hk, qsize, cnt, pf, pi):
     axis, direction = code >> 1, 1 if code & 1 else -1
+    cnt[AXIS_CROSSINGS + axis] += 1
     unlink(i, I, head)
     I[i, CX + axis] += direction
     link(i, I, head, pi[MASK])
@@ -188,8 +189,11 @@ def on_crossing(i, code, t, F, I, head, cand, h, hk, qsize, cnt, pf, pi):
 # Adaptive cells: per particle and second, crossings go as 1/s with the cell size s and pair tests about
 # as s^P (P ~ 2-2.5: 27 cells of s^3, less the fixed share); with a crossing costing ~10 pair tests
 # (measured: 0.7-2 us against 0.1-0.13 us on a 2-core Xeon), the cost a C + b T is least when
-# a C = P b T, so each rebuild scales s by (K C / T)^(1 / (1 + P)), K = a / (P b) = 4, from the
-# counts since the last rebuild; the step is damped to [1/2, 2] and s kept in [CELL_MIN, CELL_MAX].
+# a C = P b T, so each rebuild scales the cell volume by (K C / T)^(3 / (1 + P)), K = a / (P b) = 4,
+# from the counts since the last rebuild. Its shape: for a given volume (so, given pair tests), the
+# crossings sum_a u_a / s_a (u_a = C_a s_a, the axis's crossing rate times its size) are fewest for
+# s_a proportional to u_a: tall cells for plumes that rise and fall fast and spread slowly. Each size
+# moves by a factor within [1/2, 2] and stays in [CELL_MIN, CELL_MAX].
 ADAPT_K, ADAPT_POWER = 4.0, 1.0 / 3.5
 
 
@@ -199,11 +203,40 @@ def adapt_cells(cnt, pf):
     if crossings == 0 and tests == 0:
         return
     step = (ADAPT_K * crossings / tests) ** ADAPT_POWER if tests > 0 else 2.0
-    size = pf[CELL_X] * min(max(step, 0.5), 2.0)
-    size = min(max(size, pf[CELL_MIN]), pf[CELL_MAX])
-    pf[CELL_X] = pf[CELL_Y] = pf[CELL_Z] = size
+    old0, old1, old2 = pf[CELL_X], pf[CELL_Y], pf[CELL_Z]
+    # u_a, and the sizes s_a = lam u_a of the target volume; an axis that a bound (or the step limits)
+    # clamps is fixed there and the others share the rest of the volume (at most 3 rounds)
+    u0 = (cnt[AXIS_CROSSINGS] - cnt[MARK_AXIS] + 1.0) * old0  # + 1: an axis nobody crosses
+    u1 = (cnt[AXIS_CROSSINGS + 1] - cnt[MARK_AXIS + 1] + 1.0) * old1
+    u2 = (cnt[AXIS_CROSSINGS + 2] - cnt[MARK_AXIS + 2] + 1.0) * old2
+    volume = step * step * step * old0 * old1 * old2
+    fixed = 0  # bit per axis
+    for _ in range(3):
+        free_u, fixed_v, k = 1.0, 1.0, 0
+        for axis, u in ((0, u0), (1, u1), (2, u2)):
+            if fixed >> axis & 1:
+                fixed_v *= pf[CELL_X + axis]
+            else:
+                free_u *= u
+                k += 1
+        if k == 0:
+            break
+        lam = (volume / (fixed_v * free_u)) ** (1.0 / k)
+        clamped = False
+        for axis, u, old in ((0, u0, old0), (1, u1, old1), (2, u2, old2)):
+            if fixed >> axis & 1:
+                continue
+            lo, hi = max(pf[CELL_MIN], 0.5 * old), min(pf[CELL_MAX], 2.0 * old)
+            size = lam * u
+            if size <= lo or size >= hi:
+                size = lo if size <= lo else hi
+                fixed |= 1 << axis
+                clamped = True
+            pf[CELL_X + axis] = size
+        if not clamped:
+            break
     if pf[THETA_K] > 0.0:
-        pf[THETA] = pf[THETA_K] * math.sqrt(size)
+        pf[THETA] = pf[THETA_K] * math.sqrt(pf[CELL_Z])
 
 
 @njit(**FLAT)
@@ -211,7 +244,7 @@ def too_coarse(cnt, pf):
     """Adaptive cells: rebuild before THETA is up when the counts since the last rebuild would halve
     the cells (pair tests > 45 crossings, see ADAPT_K) and already outweigh a rebuild (64 tests per
     airborne bomb): a dense burst is not left to crowd coarse cells until the next frame rebuild."""
-    if pf[CELL_X] <= pf[CELL_MIN]:
+    if max(pf[CELL_X], pf[CELL_Y], pf[CELL_Z]) <= pf[CELL_MIN]:
         return False
     tests = cnt[PAIR_TESTS] - cnt[MARK_TESTS]
     return tests > 64 * cnt[N_AIR] and tests * 0.5 ** (1.0 / ADAPT_POWER) > ADAPT_K * (cnt[CROSSINGS] - cnt[MARK_CROSSINGS])
@@ -226,6 +259,8 @@ def rebuild(now, F, I, head, air, FA, cand, h, hk, qsize, cnt, pf, pi):
     if pi[ADAPT]:
         adapt_cells(cnt, pf)
         cnt[MARK_CROSSINGS], cnt[MARK_TESTS] = cnt[CROSSINGS], cnt[PAIR_TESTS]
+        for axis in range(3):
+            cnt[MARK_AXIS + axis] = cnt[AXIS_CROSSINGS + axis]
     for k in range(n):
         head[I[air[k], SLOT]] = EMPTY
     for k in range(n):
