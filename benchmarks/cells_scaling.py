@@ -1,12 +1,12 @@
 """Cost per event against N, this checkout against another revision, in one invocation.
 
 Each run is a fresh process (``--worker``) that times ``CompiledEngine.run()`` alone (after a warm-up
-on a tiny scene, so no compilation is timed) and reports its peak numpy memory (tracemalloc). The
-baseline revision is exported with ``git archive`` to a temporary folder and run from there (its own
-numba cache: its first run compiles). Memory: the run's peak resident set above the process's size
-before it (ru_maxrss), and the peak of numpy's allocations (tracemalloc, which counts an array grown in
-place by realloc twice for a moment, so it overstates buffers grown that way). Runs alternate baseline/current, so that a noisy, shared
-machine affects both alike; each figure is the median of ``--repeat`` runs.
+on a tiny scene, so no compilation is timed). The baseline revision is exported with ``git archive``
+to a temporary folder and run from there (its own numba cache: its first run compiles). Runs
+alternate baseline/current, so that a noisy, shared machine affects both alike; each figure is the
+median of ``--repeat`` runs. Memory: the run's peak resident set above the process's size before it
+(ru_maxrss), and the peak of numpy's allocations (tracemalloc, which counts an array grown in place
+by realloc twice for a moment, so it overstates buffers grown that way).
 
     .venv/bin/python benchmarks/cells_scaling.py --baseline HEAD~3 --scene 20x100 --scene 2000x10
     .venv/bin/python benchmarks/cells_scaling.py --baseline none --scene 2000x100 --repeat 1   # current only
@@ -112,8 +112,9 @@ def main() -> None:
                 results.append(row)
                 print(f"{spec:>9s} N={row['particles']:7d} {name:22s} events={row['events']:8d} "
                       f"wall={med:8.3f} s  {row['us_per_event']:7.1f} us/event  {row['events_per_s']:9.0f} events/s  "
-                      f"peak RSS {row['peak_rss_per_particle'] / 1e3:6.2f} kB/particle (numpy {row['peak_bytes_per_particle'] / 1e3:.2f})  crossings={r['counters']['crossings']}"
-                      f" tests={r['counters']['pair_tests']}", flush=True)
+                      f"peak RSS {row['peak_rss_per_particle'] / 1e3:6.2f} kB/particle "
+                      f"(numpy {row['peak_bytes_per_particle'] / 1e3:.2f})  crossings={r['counters']['crossings']} "
+                      f"tests={r['counters']['pair_tests']}", flush=True)
     print(json.dumps(results))
 
 

@@ -96,6 +96,38 @@ def test_cell_size_and_frame_age_do_not_change_results(cell_factor, reframe):
     assert engine.counters["crossings"] > 0 and engine.counters["rebuilds"] > 0
 
 
+@pytest.mark.parametrize("reframe", [None, 0.01])
+def test_adaptive_cells_resize_without_changing_results(reframe):
+    """Default cells adapt their size and shape at rebuilds (and rebuild early in a dense burst): the
+    cells end up other than where they started, within their bounds, and the events stay the
+    reference's."""
+    scene = dense(0.5)
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    ref = [_event_key(e) for e in Engine(initial, config).events()]
+    engine = CompiledEngine(initial, config, "cells", reframe_interval=reframe)
+    assert [_event_key(e) for e in engine.events()] == ref
+    sizes, d_max = engine.counters["cell_size_last"], initial.diameter.max()
+    assert engine.counters["rebuilds"] > 1 and sizes != [engine.cell_size] * 3
+    assert all(d_max * 1.001 <= s <= 8.0 * d_max for s in sizes)
+
+
+def test_heap_purge_keeps_the_outdated_count():
+    """Outdated rows purged from the heap are counted as the pops that would have skipped them: with
+    a tiny heap (many purges) the all-pairs run's stale count is still the reference engine's."""
+    import ballistic_sim.physics.compiled.engine as compiled_engine
+    scene = dense(1.0)
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    ref = Engine(initial, config)
+    keys = [_event_key(e) for e in ref.events()]
+    small = CompiledEngine(initial, config, "none")
+    small_rows, compiled_engine.HEAP_ROWS = compiled_engine.HEAP_ROWS, 1
+    try:
+        assert [_event_key(e) for e in small.events()] == keys
+    finally:
+        compiled_engine.HEAP_ROWS = small_rows
+    assert small.counters["purged"] > 0 and small.stale == ref.stale
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_replayed_events_pass_the_audit(mode):
     scene = apply_overrides(TABLE2, ["bursts.last_burst_time=0.5", "vent.offset_sigma=2",

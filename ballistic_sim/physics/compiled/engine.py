@@ -128,7 +128,7 @@ class CompiledEngine:
             "processed": self.processed, "stale": self.stale, "guarded": self.guarded,
             "crossings": int(cnt[L.CROSSINGS]), "stale_crossings": int(cnt[L.STALE_CROSSINGS]),
             "rebuilds": int(cnt[L.REBUILDS]), "pair_tests": int(cnt[L.PAIR_TESTS]),
-            "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": self._heap_capacity,
+            "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": self._heap_capacity, "purged": self._purged,
             "cell_size_last": self._cell_size_last,  # (x, y, z) in m, adaptive cells
             "axis_crossings": cnt[L.AXIS_CROSSINGS:L.AXIS_CROSSINGS + 3].tolist(),
         }
@@ -174,19 +174,21 @@ class CompiledEngine:
         log_kind, log_ref = np.empty(n_log0, dtype=np.int8), np.empty(n_log0, dtype=np.int64)
         dup = np.full(7, -1.0)
         FA = np.zeros((L.FA_ROWS, n if cfg.collisions and not cells else 0))
+        purged = 0
         while True:
             status, t_storm = loop.run(F, I, head, air, FA, cand, h, hk, qsize, cnt, self._members, self._mstart, land,
                                        rows, pairs, log_kind, log_ref, pf, pi, dup)
             if status != loop.ROOM:
                 break
             if nearly_full(hk, qsize):  # drop the outdated rows first; grow only if it stays over half full
-                loop.purge(h, hk, qsize, I, cnt)
+                purged += loop.purge(h, hk, qsize, I, cnt)
                 if 2 * int(qsize[0]) > hk.shape[0]:
                     h, hk, qsize = grow_heap(h, hk, qsize)
             rows, pairs = _grown(rows, int(cnt[L.N_ROWS])), _grown(pairs, int(cnt[L.N_ROWS]))
             log_kind, log_ref = _grown(log_kind, int(cnt[L.N_LOG])), _grown(log_ref, int(cnt[L.N_LOG]))
         n_rows, n_log = int(cnt[L.N_ROWS]), int(cnt[L.N_LOG])
         self._heap_capacity, self._cell_size_last = int(hk.shape[0]), pf[L.CELL_X:L.CELL_Z + 1].tolist()
+        self._purged = purged
         return F, I, cnt, (status, t_storm, rows, pairs, n_rows, log_kind, log_ref, n_log)
 
     # -- replay ------------------------------------------------------------------------------------------

@@ -24,12 +24,12 @@ from numba import njit
 
 from .cells import link, place, unlink
 from .kernels import FLAT, advance, dot_blas, respond
-from .layout import (ADAPT, AXIS_CROSSINGS, MARK_AXIS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, MARK_CROSSINGS, MARK_TESTS, THETA_K,
-                     AIRBORNE, AIRPOS, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, CX,
-                     DEPOSIT, DEPOSITED, DONE, DUPLICATES, ELASTIC_BELOW, EMPTY, F_FIELDS, FRAME_T, G_, GROUND,
-                     GUARDED, MASK, MASS, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, NCOLL, ORIGIN, PARTNER, PROCESSED, PX,
-                     PY, PZ, RAD, REBUILDS, RESTITUTION, SLOT, STALE, STALE_CROSSINGS, PAIR_TESTS, STATUS, T0, THETA, VER, VX,
-                     VY, VZ)
+from .layout import (ADAPT, AIRBORNE, AIRPOS, AXIS_CROSSINGS, BURST, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, CELLS,
+                     COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, CX, DEPOSIT, DEPOSITED, DONE, DUPLICATES,
+                     ELASTIC_BELOW, EMPTY, F_FIELDS, FRAME_T, G_, GROUND, GUARDED, MARK_AXIS, MARK_CROSSINGS,
+                     MARK_TESTS, MASK, MASS, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, NCOLL, ORIGIN, PAIR_TESTS, PARTNER,
+                     PROCESSED, PX, PY, PZ, RAD, REBUILDS, RESTITUTION, SLOT, STALE, STALE_CROSSINGS, STATUS, T0, THETA,
+                     THETA_K, VER, VX, VY, VZ)
 from .queue import HEADER, heapify, pop, push
 from .schedule import schedule_crossing, schedule_deposit, test_changed, test_new_layer
 
@@ -247,7 +247,8 @@ def too_coarse(cnt, pf):
     if max(pf[CELL_X], pf[CELL_Y], pf[CELL_Z]) <= pf[CELL_MIN]:
         return False
     tests = cnt[PAIR_TESTS] - cnt[MARK_TESTS]
-    return tests > 64 * cnt[N_AIR] and tests * 0.5 ** (1.0 / ADAPT_POWER) > ADAPT_K * (cnt[CROSSINGS] - cnt[MARK_CROSSINGS])
+    crossings = cnt[CROSSINGS] - cnt[MARK_CROSSINGS]
+    return tests > 64 * cnt[N_AIR] and tests * 0.5 ** (1.0 / ADAPT_POWER) > ADAPT_K * crossings
 
 
 @njit(**FLAT)
