@@ -11,18 +11,23 @@ Broad phases:
 - ``"cells"``: event-driven cell lists in the free-fall frame (cells.py); O(log N) + O(neighbours)
   per event, plus the crossing events (about ``|v| / cell_size`` per bomb and second).
 
-Cell size (cells): ``CELL_FACTOR`` times the scene's largest diameter, never below the largest
-diameter times ``1 + CELL_MARGIN`` (the margin keeps contacts clear of rounding in crossing times).
-Frame reference time: rebuilt every ``reframe_interval`` s (default ``sqrt(3 cell_z / g)``, which
-balances the rebuild cost against the extra crossings of an aging frame, see loop.py).
+Cell size (cells): ``cell_size`` fixes it (cubic); by default it starts at ``CELL_FACTOR`` times the
+scene's largest diameter and adapts at each frame rebuild to the crossings and pair tests counted
+since the last one (loop.adapt_cells: fewer crossings or fewer pair tests, whichever costs more; tall
+cells where bombs cross z faces more often), within ``[1 + CELL_MARGIN, CELL_MAX_FACTOR]`` times the
+largest diameter (the margin keeps contacts clear of rounding in crossing times); a dense burst
+triggers a rebuild early (loop.too_coarse). Frame reference time: rebuilt every ``reframe_interval``
+s (default ``sqrt(3 cell_z / g)``, following cell_z, which balances the rebuild cost against the extra
+crossings of an aging frame, see loop.py).
 
 Memory, per particle (about 0.75 kB; N = 2e6 needs ~1.5 GB plus the collision rows): state F 80 B
 and I 104 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
 bucket heads 16-32 B (int64, load 1/4 to 1/2, cells only) or the column-wise copy of the airborne
-anchors 96 B (all pairs only), the event heap 88 B a slot (64 B row, 16 B key, 8 B free list) with at
-least 4 slots per bomb (deposit, crossing, pending contacts, outdated rows not yet popped), grown by
-doubling when 3/4 full, the event log 9 B an event (~3 an bomb). Each collision adds a 248-byte row
-(29 floats, 2 ids).
+anchors 88 B (all pairs only), the event heap 88 B a slot (64 B row, 16 B key, 8 B free list) with at
+least 4 slots per bomb (deposit, crossing, pending contacts, outdated rows not yet popped); when it is
+3/4 full, the outdated rows are purged (loop.purge) and it doubles only if still over half full. The
+event log is 9 B an event (~3 a bomb). Each collision adds a 248-byte row
+(29 floats, 2 ids), in buffers grown in place by a quarter (no copy: realloc remaps pages).
 """
 from __future__ import annotations
 
@@ -42,6 +47,7 @@ from .queue import grow_heap, nearly_full, new_heap
 BROADPHASES = ("cells", "none")
 CELL_FACTOR = 2.0
 CELL_MARGIN = 1e-3
+CELL_MAX_FACTOR = 8.0  # adaptive cells (loop.adapt_cells) stay within [d_max (1 + CELL_MARGIN), this x d_max]
 HEAP_ROWS = 4  # initial heap slots per particle (it grows while running, see queue.py)
 
 
@@ -73,6 +79,8 @@ class CompiledEngine:
         self.max_events = config.max_events or 1000 * n + 100_000
         d_max = float(initial.diameter.max()) if n else 1.0
         floor = d_max * (1.0 + CELL_MARGIN)
+        self.adaptive = cell_size is None
+        self.cell_bounds = (floor, CELL_MAX_FACTOR * d_max)
         if cell_size is None:
             cell_size = CELL_FACTOR * d_max
         if not cell_size >= floor:
@@ -80,8 +88,10 @@ class CompiledEngine:
                              f"({floor!r} m), got {cell_size!r}")
         self.cell_size = float(cell_size)
         g = config.gravity
+        self.theta_k = 0.0  # THETA / sqrt(cell size) when THETA follows adaptive cells
         if reframe_interval is None:
             reframe_interval = math.sqrt(3.0 * self.cell_size / g) if g > 0 else math.inf
+            self.theta_k = math.sqrt(3.0 / g) if g > 0 else math.inf
         self.reframe_interval = float(reframe_interval)
         self.now = self.origin
         self.now_local = 0.0
@@ -118,7 +128,9 @@ class CompiledEngine:
             "processed": self.processed, "stale": self.stale, "guarded": self.guarded,
             "crossings": int(cnt[L.CROSSINGS]), "stale_crossings": int(cnt[L.STALE_CROSSINGS]),
             "rebuilds": int(cnt[L.REBUILDS]), "pair_tests": int(cnt[L.PAIR_TESTS]),
-            "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": self._heap_capacity,
+            "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": self._heap_capacity, "purged": self._purged,
+            "cell_size_last": self._cell_size_last,  # (x, y, z) in m, adaptive cells
+            "axis_crossings": cnt[L.AXIS_CROSSINGS:L.AXIS_CROSSINGS + 3].tolist(),
         }
         self.result = CompiledRun(landing=self._land, collision_rows=rows[:n_rows], collision_pairs=pairs[:n_rows],
                                   n_collisions=self.n_collisions, log_kind=log_kind[:n_log],
@@ -151,9 +163,10 @@ class CompiledEngine:
         pf[[L.G_, L.GROUND, L.RESTITUTION, L.ELASTIC_BELOW, L.ORIGIN, L.THETA]] = (
             cfg.gravity, cfg.ground_z, cfg.restitution, cfg.elastic_below, self.origin, self.reframe_interval)
         pf[L.CELL_X:L.CELL_Z + 1] = self.cell_size
+        pf[[L.CELL_MIN, L.CELL_MAX, L.THETA_K]] = (*self.cell_bounds, self.theta_k)
         pi = np.zeros(L.PI_SIZE, dtype=np.int64)
-        pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK]] = (int(cfg.collisions), int(cells), self.max_events,
-                                                                buckets - 1)
+        pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK, L.ADAPT]] = (
+            int(cfg.collisions), int(cells), self.max_events, buckets - 1, int(self.adaptive))
         land = self._land = np.full((n, 8), np.nan)
         n_rows0, n_log0 = max(16, n // 4), 3 * n + n_bursts + 16
         head, air, cand = np.full(buckets, L.EMPTY, dtype=np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64)
@@ -161,17 +174,21 @@ class CompiledEngine:
         log_kind, log_ref = np.empty(n_log0, dtype=np.int8), np.empty(n_log0, dtype=np.int64)
         dup = np.full(7, -1.0)
         FA = np.zeros((L.FA_ROWS, n if cfg.collisions and not cells else 0))
+        purged = 0
         while True:
             status, t_storm = loop.run(F, I, head, air, FA, cand, h, hk, qsize, cnt, self._members, self._mstart, land,
                                        rows, pairs, log_kind, log_ref, pf, pi, dup)
             if status != loop.ROOM:
                 break
-            if nearly_full(hk, qsize):
-                h, hk, qsize = grow_heap(h, hk, qsize)
+            if nearly_full(hk, qsize):  # drop the outdated rows first; grow only if it stays over half full
+                purged += loop.purge(h, hk, qsize, I, cnt)
+                if 2 * int(qsize[0]) > hk.shape[0]:
+                    h, hk, qsize = grow_heap(h, hk, qsize)
             rows, pairs = _grown(rows, int(cnt[L.N_ROWS])), _grown(pairs, int(cnt[L.N_ROWS]))
             log_kind, log_ref = _grown(log_kind, int(cnt[L.N_LOG])), _grown(log_ref, int(cnt[L.N_LOG]))
         n_rows, n_log = int(cnt[L.N_ROWS]), int(cnt[L.N_LOG])
-        self._heap_capacity = int(hk.shape[0])
+        self._heap_capacity, self._cell_size_last = int(hk.shape[0]), pf[L.CELL_X:L.CELL_Z + 1].tolist()
+        self._purged = purged
         return F, I, cnt, (status, t_storm, rows, pairs, n_rows, log_kind, log_ref, n_log)
 
     # -- replay ------------------------------------------------------------------------------------------
@@ -201,12 +218,16 @@ class CompiledEngine:
 
 
 def _grown(a: np.ndarray, used: int) -> np.ndarray:
-    """``a`` with room for twice as many rows (the first ``used`` kept); room only where it is full."""
+    """``a`` with room for a quarter more rows (the first ``used`` kept); room only where it is full.
+
+    Grown in place (``ndarray.resize``: realloc, which moves large blocks by remapping pages), so the
+    old and the new array never coexist: the collision rows, most of a dense run's memory, peak at
+    1.25x what they hold rather than 3x. ``a`` must own its data and have no views (it is the
+    engine's own buffer, passed only to the loop)."""
     if used < a.shape[0]:
         return a
-    out = np.empty((2 * a.shape[0],) + a.shape[1:], dtype=a.dtype)
-    out[:used] = a[:used]
-    return out
+    a.resize((a.shape[0] + max(16, a.shape[0] // 4),) + a.shape[1:], refcheck=False)
+    return a
 
 
 def collision_event(row: np.ndarray, i: int, j: int, burst: np.ndarray) -> CollisionEvent:

@@ -9,25 +9,30 @@ T0, PX, PY, PZ, VX, VY, VZ, RAD, MASS, TLAND = range(10)
 F_COLUMNS = 10
 F_FIELDS = F_COLUMNS  # the fields mirrored in FA
 # FA (all-pairs broad phase): the F columns of the airborne particles, one column per place in the
-# airborne list (contiguous per field, for vector loops), and two scratch rows: contact time, root
-HIT_T, HIT_TAU = F_FIELDS, F_FIELDS + 1
-FA_ROWS = F_FIELDS + 2
+# airborne list (contiguous per field, for vector loops), and a scratch row: 0 where a contact is possible
+HIT_T = F_FIELDS
+FA_ROWS = F_FIELDS + 1
 # I columns: version (validates deposits and contacts), status, partner of the last collision (-1 if the
 # anchor is not a collision), crossing version, booked cell, bucket list links and slot, place in the
 # airborne list, a scratch mark, collisions so far
 VER, STATUS, PARTNER, CVER, CX, CY, CZ, NXT, PRV, SLOT, AIRPOS, DONE, NCOLL = range(13)
 I_COLUMNS = 13
-# float parameters (pf): physics, clock origin, frame rebuild interval, frame reference time, cell sizes
+# float parameters (pf): physics, clock origin, frame rebuild interval, frame reference time, cell sizes,
+# adaptive cells (loop.adapt_cells): bounds of the cell size and THETA / sqrt(cell size) (0: THETA fixed)
 G_, GROUND, RESTITUTION, ELASTIC_BELOW, ORIGIN, THETA, FRAME_T, CELL_X, CELL_Y, CELL_Z = range(10)
-PF_SIZE = 10
-# integer parameters (pi)
-COLLISIONS_ON, CELLS, MAX_EVENTS, MASK = range(4)
-PI_SIZE = 4
+CELL_MIN, CELL_MAX, THETA_K = 10, 11, 12
+PF_SIZE = 13
+# integer parameters (pi): ADAPT: resize the cells at each rebuild
+COLLISIONS_ON, CELLS, MAX_EVENTS, MASK, ADAPT = range(5)
+PI_SIZE = 5
 # counters (cnt)
 # (N_ROWS, N_LOG: collision rows and log entries written so far, so that the loop can pause and resume)
 PROCESSED, STALE, GUARDED, CROSSINGS, STALE_CROSSINGS, REBUILDS, N_AIR, PAIR_TESTS, DUPLICATES = range(9)
 N_ROWS, N_LOG = 9, 10
-N_COUNTERS = 11
+# (MARK_CROSSINGS, MARK_TESTS: CROSSINGS and PAIR_TESTS at the last rebuild, for adapt_cells;
+# AXIS_CROSSINGS + axis: crossings of x, y, z faces, and MARK_AXIS + axis their counts at the last rebuild)
+MARK_CROSSINGS, MARK_TESTS, AXIS_CROSSINGS, MARK_AXIS = 11, 12, 13, 16
+N_COUNTERS = 19
 # event kinds (crossings sort first at an instant, see loop.py) and particle status
 BURST, DEPOSIT, COLLISION, CROSSING = 0, 1, 2, -1
 PENDING, AIRBORNE, DEPOSITED = 0, 1, 2
