@@ -242,7 +242,7 @@ def main(args: list[str] | None = None) -> int:
     try:
         while rclpy.ok() and not (node.finished and not node.settings.loop):
             rclpy.spin_once(node, timeout_sec=0.1)
-        drain(node.publishers)  # reliable subscribers get the tail before the publishers go away
+        drain(node.publishers, timeout_s=30.0)  # reliable subscribers get the tail before we go away
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
