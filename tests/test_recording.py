@@ -176,7 +176,7 @@ def test_simulate_mcap_and_info_cli(tmp_path):
     with Recording(out) as rec:
         assert counts == {name: t.count for name, t in rec.topics.items()}
         assert data["end_s"] == pytest.approx(rec.end_ns * 1e-9)
-    assert counts["/eruption/deposits"] == counts["/eruption/deposits"] > 0
+    assert counts["/eruption/deposits"] > 0
 
 
 
@@ -293,7 +293,6 @@ def test_bombs_in_rerun_match_the_point_clouds(recorded, tmp_path, capsys):
                     total += sum(len(v) for v in batch.column(name).to_pylist() if v)
     clouds = [msg for _, t, msg in published if t is topics.PARTICLES]
     assert total == sum(m.width for m in clouds)
-    assert np.isfinite(total)
 
 
 def test_rerun_opens_the_mcap_itself(recorded, tmp_path):

@@ -6,7 +6,7 @@ import json
 import sys
 
 from ..argtypes import non_negative_int, positive_float
-from . import RecordingError
+from . import RUN_METADATA, RecordingError
 
 
 def _info(args: argparse.Namespace) -> None:
@@ -20,7 +20,7 @@ def _info(args: argparse.Namespace) -> None:
 
 
 def recording_info(rec) -> dict:
-    meta = rec.metadata.get("ballistic_sim") or _scene_from_topic(rec)
+    meta = rec.metadata.get(RUN_METADATA) or _scene_from_topic(rec)
     return {
         "file": str(rec.path), "bytes": rec.path.stat().st_size, "intact": rec.intact, "problem": rec.problem,
         "messages": rec.message_count,
@@ -34,18 +34,17 @@ def recording_info(rec) -> dict:
 
 def _scene_from_topic(rec) -> dict:
     """Without the metadata record (an old or foreign file), the latched /eruption/scene message."""
-    import yaml
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import String
 
     from ..ros.topics import SCENE
+    from . import run_metadata
 
     if SCENE.name not in rec.topics:
         return {}
     for m in rec.messages([SCENE.name]):
-        scene = yaml.safe_load(deserialize_message(m.data, String).data) or {}
-        return {"scene_name": scene.get("name"), "seed": str(scene.get("seed", "")),
-                "collisions": str((scene.get("collisions") or {}).get("enabled", "")), "source": "scene topic"}
+        meta = run_metadata(deserialize_message(m.data, String).data, "scene topic")
+        return {k: str(v) for k, v in meta.items()}  # as a metadata record holds them
     return {}
 
 

@@ -13,15 +13,10 @@ from rclpy.serialization import serialize_message
 from ..ros import topics
 from ..ros.conversions import to_ns
 from ..ros.stream import EruptionStream, StreamConfig
+from . import RUN_METADATA, run_metadata
 from .bag import BagStats, BagWriter
 
 
-
-
-def recording_metadata(config: StreamConfig, scene_yaml: str, source: str) -> dict:
-    """What `ballistic-sim info` shows about the run; the same keys from the node's recorder."""
-    return {"scene_name": config.scene.name, "seed": config.seed, "collisions": config.collisions,
-            "state_rate_hz": config.state_rate, "scene_yaml": scene_yaml, "source": source}
 
 
 @dataclass
@@ -39,6 +34,6 @@ def record_offline(config: StreamConfig, path, compression: str = "zstd") -> Off
             if not bag.has_topic(topic.name):  # channels as the recorder makes them: at the first message
                 bag.add_topic(topic.name, topic.type_name, [topic.qos])
             if topic is topics.SCENE:
-                bag.add_metadata("ballistic_sim", recording_metadata(config, msg.data, "offline"))
+                bag.add_metadata(RUN_METADATA, run_metadata(msg.data, "offline"))
             bag.write(topic.name, to_ns(t), serialize_message(msg))
     return OfflineResult(stats=bag.stats, wall_time_s=time.perf_counter() - start, counts=dict(stream.counts))

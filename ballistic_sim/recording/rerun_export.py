@@ -10,6 +10,7 @@ blueprint (3D view, time series, log, thermal view) is saved with the recording.
 """
 from __future__ import annotations
 
+import functools
 import os
 from collections import defaultdict
 from pathlib import Path
@@ -22,7 +23,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
 
 from ..ros import topics
-from ..ros.conversions import CLOUD_DTYPE, COLOURS, image_to_array, to_seconds
+from ..ros.conversions import CLOUD_DTYPE, COLOURS, cloud_to_array, image_to_array, to_seconds
 from . import RecordingError
 from .reader import Recording
 
@@ -48,8 +49,13 @@ class _Collected:
         self.collisions = []  # (t, i, j, point, normal_speed)
         self.deposits = []  # (t, id, burst, position, n_collisions, diameter)
         self.bursts = []  # (t, ids, positions)
-        self.images = defaultdict(list)  # topic -> [(t, array, encoding)]
+        self.images = defaultdict(list)  # topic -> [(t, frame)]
         self.scene = None
+
+    @functools.cached_property
+    def all_rows(self) -> np.ndarray:
+        """Every tick's cloud rows, concatenated in tick order (once the messages are all read)."""
+        return np.concatenate(self.tick_rows) if self.tick_rows else np.empty(0, CLOUD_DTYPE)
 
 
 def _collect(recording: Recording) -> _Collected:
@@ -65,7 +71,7 @@ def _collect(recording: Recording) -> _Collected:
         if m.topic == topics.PARTICLES.name:
             msg = deserialize_message(m.data, PointCloud2)
             c.tick_t.append(to_seconds(msg.header.stamp))
-            c.tick_rows.append(np.frombuffer(bytes(msg.data), dtype=CLOUD_DTYPE, count=msg.width * msg.height))
+            c.tick_rows.append(cloud_to_array(msg))
         elif m.topic == topics.COLLISIONS.name:
             msg = deserialize_message(m.data, Collision)
             p = msg.point
@@ -102,7 +108,7 @@ def blueprint(has_images: bool) -> rrb.Blueprint:
 def _log_bombs(rec, c: _Collected) -> None:
     if not c.tick_t:
         return
-    rows = np.concatenate(c.tick_rows) if c.tick_rows else np.empty(0, CLOUD_DTYPE)
+    rows = c.all_rows
     lengths = [len(r) for r in c.tick_rows]
     xyz = np.column_stack([rows["x"], rows["y"], rows["z"]])
     rec.send_columns("world/bombs", indexes=_times(c.tick_t), columns=rr.Points3D.columns(
@@ -117,7 +123,7 @@ def _log_trajectories(rec, c: _Collected) -> None:
     for t, ids, positions in c.bursts:
         for i, p in zip(ids, positions):
             start[i] = p
-    rows = np.concatenate(c.tick_rows) if c.tick_rows else np.empty(0, CLOUD_DTYPE)
+    rows = c.all_rows
     order = np.argsort(rows["id"], kind="stable")  # ticks are in time order: stable keeps each path in order
     ids = rows["id"][order]
     xyz = np.column_stack([rows["x"], rows["y"], rows["z"]])[order].astype(np.float64)

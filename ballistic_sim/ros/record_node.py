@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 
 import rclpy
-import yaml
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -28,6 +27,7 @@ from ballistic_sim_msgs.msg import EruptionStatus
 from std_msgs.msg import String
 
 from ..recording import RecordingError
+from ..recording import RUN_METADATA, run_metadata
 from ..recording.bag import COMPRESSIONS, BagWriter
 from ..recording.cdr import stamp_ns
 from . import topics
@@ -90,13 +90,7 @@ class RecorderNode(Node):
         return on_message
 
     def _on_scene(self, text: str) -> None:
-        try:
-            scene = yaml.safe_load(text)
-            info = {"scene_name": scene.get("name", ""), "seed": scene.get("seed", ""),
-                    "collisions": scene.get("collisions", {}).get("enabled", "")}
-        except (yaml.YAMLError, AttributeError):
-            info = {}
-        self.bag.add_metadata("ballistic_sim", {**info, "scene_yaml": text, "source": "recorder"})
+        self.bag.add_metadata(RUN_METADATA, run_metadata(text, "recorder"))
 
     def _flush_ready(self, everything: bool = False) -> None:
         horizon = time.monotonic() - self.window_s

@@ -13,13 +13,13 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
+from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 
 from ..recording import RecordingError
 from ..recording.qos import parse_offered_qos
 from ..recording.reader import Recording
 from . import topics
-from .conversions import to_time
 from .lifecycle import drain, ensure_log_dir
 
 DEFAULT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -27,7 +27,8 @@ WAIT_TIMEOUT_S = 60.0
 
 
 def _clock_bytes(log_ns: int) -> bytes:
-    return serialize_message(Clock(clock=to_time(log_ns * 1e-9)))
+    """/clock at a log time, exact to the nanosecond (no round trip through float seconds)."""
+    return serialize_message(Clock(clock=Time(sec=log_ns // 1_000_000_000, nanosec=log_ns % 1_000_000_000)))
 
 
 class Published(dict):
