@@ -46,7 +46,7 @@ def _simulate(args: argparse.Namespace) -> None:
                                    audit=args.audit)
     write_table({k: result.deposits[k] for k in DEPOSIT_COLUMNS}, out / "deposits", args.format)
     write_table({k: result.collisions[k] for k in COLLISION_COLUMNS}, out / "collisions", args.format)
-    summary = dict(result.summary, scene=scene.name, collisions_enabled=result.collisions_enabled)
+    summary = dict(result.summary, scene=scene.name, collisions_enabled=result.collisions_enabled, engine=args.engine)
     if result.audit is not None:
         summary["audit"] = result.audit
     write_json(summary, out / "summary.json")
@@ -133,8 +133,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--engine", choices=("compiled", "python"), default="compiled",
                      help="compiled (numba; the first run on a machine compiles for ~40 s, then cached) or the "
                           "pure-Python reference engine; both give identical outputs")
-    sim.add_argument("--broadphase", choices=("cells", "none"), default="none",
-                     help="compiled engine's contact search: free-fall cell lists, or all pairs")
+    sim.add_argument("--broadphase", choices=("auto", "cells", "none"), default="auto",
+                     help="compiled engine's contact search: free-fall cell lists, all pairs, or auto (cells "
+                          "when over 12,000 bombs would be in the air at once); identical outputs")
     sim.add_argument("--audit", action="store_true",
                      help="check invariants at every event and brute-force missed contacts (O(N^2): small scenes)")
     sim.set_defaults(run=_simulate)

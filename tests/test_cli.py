@@ -256,4 +256,5 @@ def test_every_engine_writes_the_same_bytes(tmp_path, capsys):
         reference = (tmp_path / "python" / table).read_bytes()
         assert (tmp_path / "none" / table).read_bytes() == reference
         assert (tmp_path / "cells" / table).read_bytes() == reference
-    assert json.loads((tmp_path / "cells" / "summary.json").read_text())["collisions"] > 0
+    summary = json.loads((tmp_path / "cells" / "summary.json").read_text())
+    assert summary["collisions"] > 0 and summary["broadphase"] == "cells" and summary["engine"] == "compiled"

@@ -173,6 +173,31 @@ def test_collisions_off_and_empty_outputs():
         assert got.summary["collisions"] == 0 and got.collisions["t"].dtype == float
 
 
+def test_peak_airborne_counts_overlapping_flights():
+    """The most bombs in the air at once without collisions: brute force over every launch instant."""
+    from ballistic_sim.physics.ballistics import time_to_ground
+    from ballistic_sim.physics.compiled.engine import peak_airborne
+
+    scene = apply_overrides(TABLE2, ["bursts.last_burst_time=3.0", "bursts.particles_per_burst.mean=7"])
+    initial, config = sample(scene, 3), EngineConfig.from_scene(scene)
+    start = np.asarray(initial.burst_times)[initial.burst]
+    end = start + time_to_ground(initial.position[:, 2], initial.velocity[:, 2], config.ground_z, config.gravity)
+    brute = max(int(np.sum((start <= t) & (end > t))) for t in start)
+    assert peak_airborne(initial, config) == brute > 0
+
+
+def test_auto_picks_cells_only_above_the_threshold(monkeypatch):
+    from ballistic_sim.physics.compiled import engine as compiled_engine
+
+    initial = sample(TABLE2, 1)
+    on, off = EngineConfig.from_scene(TABLE2), EngineConfig.from_scene(TABLE2, collisions=False)
+    assert CompiledEngine(initial, on, "auto").broadphase == "none"  # Table 2: ~1,600 in the air at most
+    assert simulate_compiled(TABLE2).summary["broadphase"] == "none"
+    monkeypatch.setattr(compiled_engine, "AUTO_CELLS_AIRBORNE", 100)
+    assert CompiledEngine(initial, on, "auto").broadphase == "cells"
+    assert CompiledEngine(initial, off, "auto").broadphase == "none"  # no contact search at all
+
+
 def test_bad_arguments_say_what_is_wrong():
     initial, config = sample(TABLE2, 1), EngineConfig.from_scene(TABLE2)
     with pytest.raises(ValueError, match="broadphase"):

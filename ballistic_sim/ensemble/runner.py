@@ -41,7 +41,7 @@ class EnsembleStats:
 
 
 def run_batch(scene: Scene, root_seed: int, indices: Sequence[int], spec: HazardSpec,
-              broadphase: str = "none") -> HazardAccumulator:
+              broadphase: str = "auto") -> HazardAccumulator:
     """Runs ``indices`` of the ensemble, each with collisions on and off from the same seed."""
     from ..physics.compiled import simulate_compiled
 
@@ -54,7 +54,7 @@ def run_batch(scene: Scene, root_seed: int, indices: Sequence[int], spec: Hazard
     return acc
 
 
-def run_serial(scene: Scene, root_seed: int, runs: int, spec: HazardSpec, broadphase: str = "none",
+def run_serial(scene: Scene, root_seed: int, runs: int, spec: HazardSpec, broadphase: str = "auto",
                start: int = 0) -> HazardAccumulator:
     """The single-process reference: every run, in order, into one accumulator (no Dask)."""
     return run_batch(scene, root_seed, range(start, start + runs), spec, broadphase)
@@ -127,7 +127,7 @@ class Ensemble:
         return max(sum(self.client.nthreads().values()), 1)
 
     def run(self, scene: Scene, runs: int, spec: HazardSpec, root_seed: int = 0, batch_size: int | None = None,
-            max_in_flight: int | None = None, broadphase: str = "none", label: str = "eruptions",
+            max_in_flight: int | None = None, broadphase: str = "auto", label: str = "eruptions",
             ) -> tuple[HazardAccumulator, EnsembleStats]:
         from distributed import as_completed
         from tqdm import tqdm

@@ -9,7 +9,12 @@ reference engine (for the Audit, recorders, or any consumer of ``Engine.events()
 Broad phases:
 - ``"none"``: the paper's all-pairs update, each changed particle against every airborne one;
 - ``"cells"``: event-driven cell lists in the free-fall frame (cells.py); O(log N) + O(neighbours)
-  per event, plus the crossing events (about ``|v| / cell_size`` per bomb and second).
+  per event, plus the crossing events (about ``|v| / cell_size`` per bomb and second);
+- ``"auto"`` (the default): cells when the scene would have more than ``AUTO_CELLS_AIRBORNE`` bombs
+  in the air at once without collisions (``peak_airborne``), else all pairs — all pairs costs about
+  4-5 ns per airborne bomb and event, cells 25-70 us an event whatever the number airborne
+  (``make bench``: all pairs 2.3x faster at a peak of 4,000 airborne, cells 1.25x faster at 16,000).
+  Both give the same records, so the choice changes only the speed.
 
 Cell size (cells): ``cell_size`` fixes it (cubic); by default it starts at ``CELL_FACTOR`` times the
 scene's largest diameter and adapts at each frame rebuild to the crossings and pair tests counted
@@ -37,6 +42,7 @@ from typing import Iterator
 
 import numpy as np
 
+from ..ballistics import time_to_ground
 from ..engine import (BurstEvent, CollisionEvent, DepositEvent, EngineConfig, Event, EventStormError)
 from ..sampling import InitialState
 from . import layout as L
@@ -44,7 +50,8 @@ from . import loop
 from .cells import table_size
 from .queue import grow_heap, nearly_full, new_heap
 
-BROADPHASES = ("cells", "none")
+BROADPHASES = ("auto", "cells", "none")
+AUTO_CELLS_AIRBORNE = 12_000  # "auto": the cells' break-even peak of bombs in the air (see the docstring)
 CELL_FACTOR = 2.0
 CELL_MARGIN = 1e-3
 CELL_MAX_FACTOR = 8.0  # adaptive cells (loop.adapt_cells) stay within [d_max (1 + CELL_MARGIN), this x d_max]
@@ -74,7 +81,10 @@ class CompiledEngine:
         n = len(initial)
         self.initial = initial
         self.config = config
-        self.broadphase = broadphase
+        if broadphase == "auto":
+            cells = config.collisions and peak_airborne(initial, config) > AUTO_CELLS_AIRBORNE
+            broadphase = "cells" if cells else "none"
+        self.broadphase = broadphase  # as resolved: "cells" or "none"
         self.origin = float(initial.burst_times[0]) if n else 0.0
         self.max_events = config.max_events or 1000 * n + 100_000
         d_max = float(initial.diameter.max()) if n else 1.0
@@ -215,6 +225,16 @@ class CompiledEngine:
                 yield DepositEvent(t=self.now, id=ref, position=row[2:5].copy(), velocity=row[5:8].copy())
             else:
                 yield collision_event(r.collision_rows[ref], *r.collision_pairs[ref].tolist(), burst)
+
+
+def peak_airborne(initial: InitialState, config: EngineConfig) -> int:
+    """Most bombs in the air at once if none collided (each flies from its burst to its landing)."""
+    if len(initial) == 0:
+        return 0
+    start = np.asarray(initial.burst_times, dtype=float)[initial.burst]
+    end = start + time_to_ground(initial.position[:, 2], initial.velocity[:, 2], config.ground_z, config.gravity)
+    starts, ends = np.sort(start), np.sort(end)
+    return int((np.searchsorted(starts, start, "right") - np.searchsorted(ends, start, "right")).max())
 
 
 def _grown(a: np.ndarray, used: int) -> np.ndarray:

@@ -40,7 +40,7 @@ def collision_columns(engine: CompiledEngine) -> dict[str, np.ndarray]:
 
 
 def simulate_compiled(scene: Scene, seed: int | None = None, collisions: bool | None = None,
-                      broadphase: str = "cells", audit: bool = False) -> RunResult:
+                      broadphase: str = "auto", audit: bool = False) -> RunResult:
     """Run one eruption with the compiled engine; the arguments and result are ``simulate``'s.
 
     ``audit=True`` replays the events through the Audit after the run (O(N^2) per event: small scenes).
@@ -56,4 +56,6 @@ def simulate_compiled(scene: Scene, seed: int | None = None, collisions: bool | 
             auditor(event)
     deposits, collision_rows = deposit_columns(engine), collision_columns(engine)
     wall = time.perf_counter() - start
-    return run_result(scene, seed, engine, deposits, collision_rows, wall, auditor)
+    result = run_result(scene, seed, engine, deposits, collision_rows, wall, auditor)
+    result.summary["broadphase"] = engine.broadphase  # as "auto" resolved it
+    return result
