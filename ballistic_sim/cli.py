@@ -66,7 +66,8 @@ def _record(scene, args: argparse.Namespace) -> None:
 
     seed = scene.seed if args.seed is None else args.seed
     config = StreamConfig(scene=scene, seed=seed, collisions=not args.no_collisions and scene.collisions.enabled,
-                          state_rate=args.state_rate, marker_rate=min(args.marker_rate, args.state_rate))
+                          state_rate=args.state_rate, marker_rate=min(args.marker_rate, args.state_rate),
+                          engine=args.engine)
     mcap = Path(args.mcap) if args.mcap else Path(tempfile.mkdtemp()) / "eruption.mcap"
     result = record_offline(config, mcap, args.compression)
     s = result.stats

@@ -11,3 +11,4 @@ eruption:
     collisions: true
     loop: false                  # restart with the next seed when the eruption ends
     wait_for_subscribers: 0      # start only once this many subscribers match the event topics
+    engine: compiled             # compiled (numba) or python (the reference engine): same messages

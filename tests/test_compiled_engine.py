@@ -238,3 +238,38 @@ def test_collision_events_rebuilt_from_rows():
     collisions = [e for e in engine.events() if isinstance(e, CollisionEvent)]
     assert len(collisions) == len(engine.run().collision_pairs) == engine.n_collisions.sum() // 2
     assert all(e.i < e.j for e in collisions)
+
+
+@pytest.mark.parametrize("name", ["table2", "dense-cr0.5"])
+def test_a_stepped_run_streams_as_the_reference_engine_steps(name):
+    """SteppedRun (the compiled run replayed for streaming sinks) through a Timeline: every event and
+    every state tick equal to the reference engine's, bit for bit, and the running counters with them."""
+    from ballistic_sim.physics.compiled import SteppedRun
+    from ballistic_sim.physics.timeline import StateTick, Timeline
+
+    scene = SCENES[name]
+    initial, config = sample(scene, 1), EngineConfig.from_scene(scene)
+    ref, got = Engine(initial, config), SteppedRun(initial, config)
+    a, b = Timeline(ref, 7.0), Timeline(got, 7.0)
+    items = collisions = 0
+    while True:
+        assert a.peek_time() == b.peek_time()
+        x, y = a.next(), b.next()
+        if x is None:
+            assert y is None and got.done and got.step() is None
+            break
+        assert type(x) is type(y) and x.t == y.t
+        if isinstance(x, StateTick):
+            assert (x.index, x.final) == (y.index, y.final)
+            for f in ("ids", "position", "velocity"):
+                assert np.array_equal(getattr(x, f), getattr(y, f))
+        else:
+            for f, v in vars(x).items():
+                assert np.array_equal(v, getattr(y, f)), f
+            collisions += isinstance(x, CollisionEvent)
+        assert (ref.now, ref.now_local, ref.processed) == (got.now, got.now_local, got.processed)
+        assert np.array_equal(ref.n_collisions, got.n_collisions)
+        t = x.t + 0.013  # between events too
+        assert all(np.array_equal(p, q) for p, q in zip(ref.airborne_state(t), got.airborne_state(t)))
+        items += 1
+    assert collisions > 0 and items > 100

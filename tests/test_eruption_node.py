@@ -205,6 +205,7 @@ def test_markers_are_well_formed_and_nothing_leaks(streamed):
     (["-p", "marker_rate:=100.0"], "marker_rate"),
     (["-p", "scene:=/nonexistent/scene.yaml"], "no such file"),
     (["-p", "seed:=abc"], "seed"),
+    (["-p", "engine:=fortran"], "engine"),
 ])
 def test_bad_parameters_are_refused(args, message):
     result = run_node(args)

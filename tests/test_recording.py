@@ -341,3 +341,25 @@ def test_thermal_frames_are_recorded_and_shown_in_rerun(tmp_path, capsys):
     rows = sum(c.num_rows for c in rrc.RrdReader(out).store().stream()
                if str(c.entity_path) == "/thermal/thermal_image_raw")
     assert rows == len(images)
+
+
+@pytest.mark.parametrize("scene_name", ["stromboli_thermal", "stromboli_table2"])
+def test_both_engines_stream_the_same_messages(scene_name):
+    """The stream on the compiled engine (the default: SteppedRun) and on the reference engine: every
+    message equal, field by field, in the same order at the same times (thermal frames included)."""
+    from ballistic_sim.config_files import resolve_scene_path
+    from ballistic_sim.physics.scene import load_scene
+
+    scene = load_scene(resolve_scene_path(scene_name), ["bursts.last_burst_time=0.5"])
+    streams = [EruptionStream(StreamConfig(scene=scene, seed=3, state_rate=10.0, marker_rate=5.0, engine=engine))
+               for engine in ("python", "compiled")]
+    a, b = (list(s.messages()) for s in streams)
+    assert len(a) == len(b) > 50
+    assert [(t, topic.name) for t, topic, _ in a] == [(t, topic.name) for t, topic, _ in b]
+    assert all(x == y for (_, _, x), (_, _, y) in zip(a, b))
+    assert streams[1].counts == streams[0].counts and streams[1].counts["collisions"] > 0
+
+
+def test_stream_engine_must_be_known():
+    with pytest.raises(ValueError, match="engine"):
+        StreamConfig(scene=SCENE, seed=1, engine="fortran")

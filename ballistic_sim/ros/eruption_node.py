@@ -24,7 +24,7 @@ from ..physics.scene import Scene, SceneError, apply_overrides, load_scene
 from . import conversions as conv
 from . import topics
 from .lifecycle import drain, ensure_log_dir
-from .stream import EruptionStream, StreamConfig
+from .stream import ENGINES, EruptionStream, StreamConfig
 
 CALLBACK_BUDGET_S = 0.02  # wall time per timer callback before yielding to services
 MATCH_GRACE_S = 0.5  # with wait_for_subscribers: start this long after the subscribers matched
@@ -47,6 +47,7 @@ class Settings:
     collisions: bool
     loop: bool
     wait_for_subscribers: int
+    engine: str
 
 
 PARAMETERS = {  # name: (default, type)
@@ -60,6 +61,7 @@ PARAMETERS = {  # name: (default, type)
     "collisions": (True, bool),
     "loop": (False, bool),
     "wait_for_subscribers": (0, int),
+    "engine": ("compiled", str),  # or "python", the reference engine (same messages, ~100x slower)
 }
 
 
@@ -85,6 +87,8 @@ def parse_settings(values: dict) -> Settings:
         raise ParameterError(f"parameter 'seed': expected >= 0 (or -1 for the scene's seed), got {values['seed']}")
     if values["wait_for_subscribers"] < 0:
         raise ParameterError(f"parameter 'wait_for_subscribers': expected >= 0, got {values['wait_for_subscribers']}")
+    if values["engine"] not in ENGINES:
+        raise ParameterError(f"parameter 'engine': expected one of {', '.join(ENGINES)}, got {values['engine']!r}")
     if not values["frame_id"].strip():
         raise ParameterError("parameter 'frame_id': expected a non-empty frame name")
     path = resolve_scene_path(values["scene"])
@@ -99,7 +103,7 @@ def parse_settings(values: dict) -> Settings:
                     marker_rate=values["marker_rate"],
                     publish_clock=values["publish_clock"], frame_id=values["frame_id"],
                     collisions=values["collisions"], loop=values["loop"],
-                    wait_for_subscribers=values["wait_for_subscribers"])
+                    wait_for_subscribers=values["wait_for_subscribers"], engine=values["engine"])
 
 
 class EruptionNode(Node):
@@ -131,7 +135,7 @@ class EruptionNode(Node):
         self.seed = seed
         self.stream = EruptionStream(StreamConfig(
             scene=s.scene, seed=seed, collisions=s.collisions, state_rate=s.state_rate,
-            marker_rate=s.marker_rate, frame_id=s.frame_id, publish_clock=s.publish_clock))
+            marker_rate=s.marker_rate, frame_id=s.frame_id, publish_clock=s.publish_clock, engine=s.engine))
         self.engine = self.stream.engine
         self.initial = self.stream.initial
         self.timeline = self.stream.timeline

@@ -20,6 +20,9 @@ from . import conversions as conv
 from . import topics
 
 
+ENGINES = ("compiled", "python")
+
+
 @dataclass(frozen=True)
 class StreamConfig:
     scene: Scene
@@ -29,6 +32,20 @@ class StreamConfig:
     marker_rate: float = 10.0
     frame_id: str = "vent"
     publish_clock: bool = True
+    engine: str = "compiled"  # or "python" (the reference engine): the same messages either way
+
+    def __post_init__(self):
+        if self.engine not in ENGINES:
+            raise ValueError(f"engine must be one of {ENGINES}, got {self.engine!r}")
+
+    def make_engine(self, initial):
+        """The engine that runs the eruption, stepped event by event."""
+        config = EngineConfig.from_scene(self.scene, self.collisions)
+        if self.engine == "python":
+            return Engine(initial, config)
+        from ..physics.compiled import SteppedRun
+
+        return SteppedRun(initial, config)
 
     def resolved_scene(self) -> Scene:
         """The scene exactly as run (seed and collision switch applied): what a recording stores."""
@@ -71,7 +88,7 @@ class EruptionStream:
     def __init__(self, config: StreamConfig):
         self.config = config
         self.initial = sample(config.scene, config.seed)
-        self.engine = Engine(self.initial, EngineConfig.from_scene(config.scene, config.collisions))
+        self.engine = config.make_engine(self.initial)
         self.timeline = Timeline(self.engine, config.state_rate)
         self.markers = conv.MarkerBook(self.initial, config.frame_id)
         self._marker_every = max(1, round(config.state_rate / config.marker_rate))
