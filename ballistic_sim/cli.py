@@ -47,6 +47,7 @@ def _simulate(args: argparse.Namespace) -> None:
     write_table({k: result.deposits[k] for k in DEPOSIT_COLUMNS}, out / "deposits", args.format)
     write_table({k: result.collisions[k] for k in COLLISION_COLUMNS}, out / "collisions", args.format)
     summary = dict(result.summary, scene=scene.name, collisions_enabled=result.collisions_enabled, engine=args.engine)
+    summary.setdefault("broadphase", "none")  # the reference engine tests all pairs
     if result.audit is not None:
         summary["audit"] = result.audit
     write_json(summary, out / "summary.json")
