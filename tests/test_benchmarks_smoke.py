@@ -118,3 +118,13 @@ def test_report_files(tmp_path, tiny, monkeypatch):
     assert (tmp_path / "speed_vs_error.png").stat().st_size > 0
     assert "| engine |" in (tmp_path / "speed.md").read_text()
     assert report["mode"] == "smoke"
+
+
+def test_the_cycle_profile_still_patches_the_engine():
+    """benchmarks/profile_cells.py instruments a copy of the compiled engine by text substitution:
+    every text it replaces must still be in the engine's source (running it would compile a copy)."""
+    import profile_cells
+
+    compiled = Path(profile_cells.ROOT) / "ballistic_sim" / "physics" / "compiled"
+    for name, old, _ in profile_cells.PATCHES:
+        assert old in (compiled / name).read_text(), (name, old)
