@@ -133,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="sim-time rate of markers in the MCAP (the node's marker_rate)")
     sim.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="table format")
     sim.add_argument("--engine", choices=("compiled", "python"), default="compiled",
-                     help="compiled (numba; the first run on a machine compiles for ~40 s, then cached) or the "
+                     help="compiled (numba; the first run on a machine compiles for ~20 s, then cached) or the "
                           "pure-Python reference engine; both give identical outputs")
     sim.add_argument("--broadphase", choices=("auto", "cells", "none"), default="auto",
                      help="compiled engine's contact search: free-fall cell lists, all pairs, or auto (cells "
