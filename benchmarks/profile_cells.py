@@ -12,6 +12,7 @@ A scene ``PxB`` is Table 2 with P bombs per burst and B bursts (as in cells_scal
 """
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -115,8 +116,8 @@ def main() -> int:
                          "update PATCHES")
             path.write_text(text.replace(old, new, 1))
         code = WORKER.format(names=NAMES)
-        return subprocess.run([sys.executable, "-c", code, *scenes], cwd=work, env={"PYTHONPATH": str(work),
-                              "PATH": "/usr/bin:/bin"}).returncode
+        return subprocess.run([sys.executable, "-c", code, *scenes], cwd=work,
+                              env=dict(os.environ, PYTHONPATH=str(work))).returncode
 
 
 if __name__ == "__main__":

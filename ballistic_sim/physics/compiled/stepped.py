@@ -26,8 +26,6 @@ class SteppedRun:
         self.origin = self.compiled.origin
         self.now, self.now_local = self.origin, 0.0
         self.processed = 0
-        self.guarded = self.compiled.guarded
-        self.stale = self.compiled.stale
         n = len(initial)
         # the reference engine's names: its airborne_state reads exactly these (borrowed below)
         self._g = config.gravity
