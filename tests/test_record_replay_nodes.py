@@ -159,6 +159,8 @@ def test_a_signal_leaves_a_valid_indexed_file(scene_file, offline, tmp_path, sig
         assert status and status[-1].deposited >= 20, "the eruption never got going"
         rec.send_signal(sig)
         rec_out = rec.communicate(timeout=30)[0]
+        node.send_signal(sig)  # mid-eruption too: it stops at once, without waiting for acknowledgements
+        node_out = node.communicate(timeout=10)[0]
     finally:
         for p in (node, rec):
             if p.poll() is None:
@@ -166,7 +168,8 @@ def test_a_signal_leaves_a_valid_indexed_file(scene_file, offline, tmp_path, sig
                 p.wait()
         watcher.destroy_node()
         rclpy.shutdown(context=context)
-    assert rec.returncode == 0, rec_out
+    assert rec.returncode == 0 and "Traceback" not in rec_out, rec_out
+    assert node.returncode == 0 and "Traceback" not in node_out, node_out
     got, want = decoded(out), decoded(offline)  # decoded() asserts the file is intact
     recorded = got[topics.DEPOSITS.name]
     assert 0 < len(got[topics.PARTICLES.name]) < len(want[topics.PARTICLES.name])

@@ -23,7 +23,7 @@ from ..config_files import DEFAULT_SCENE, resolve_scene_path
 from ..physics.scene import Scene, SceneError, apply_overrides, load_scene
 from . import conversions as conv
 from . import topics
-from .lifecycle import drain, ensure_log_dir
+from .lifecycle import StopRequest, drain, init_ros
 from .stream import ENGINES, EruptionStream, StreamConfig
 
 CALLBACK_BUDGET_S = 0.02  # wall time per timer callback before yielding to services
@@ -235,8 +235,7 @@ class EruptionNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    ensure_log_dir()
-    rclpy.init(args=args)
+    init_ros(args)
     try:
         node = EruptionNode()
     except ParameterError as e:
@@ -244,15 +243,16 @@ def main(args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        while rclpy.ok() and not (node.finished and not node.settings.loop):
-            rclpy.spin_once(node, timeout_sec=0.1)
-        drain(node.publishers, timeout_s=30.0)  # reliable subscribers get the tail before we go away
+        with StopRequest() as stop:
+            while rclpy.ok() and not stop and not (node.finished and not node.settings.loop):
+                rclpy.spin_once(node, timeout_sec=0.1)
+            drain(node.publishers, stop, timeout_s=30.0)  # reliable subscribers get the tail before we go
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
         if rclpy.ok():
             raise
-        # SIGTERM/SIGINT shut the context down while spin_once was waiting: a clean stop
+        # the context was shut down from elsewhere while spin_once was waiting: a clean stop
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

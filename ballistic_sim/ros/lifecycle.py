@@ -2,11 +2,16 @@
 from __future__ import annotations
 
 import os
+import signal
 import tempfile
+import threading
 import time
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.signals import SignalHandlerOptions
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def ensure_log_dir() -> None:
@@ -15,9 +20,55 @@ def ensure_log_dir() -> None:
         os.environ["ROS_LOG_DIR"] = tempfile.gettempdir()
 
 
-def drain(publishers, timeout_s: float = 10.0) -> None:
-    """Wait until reliable subscribers acknowledged everything published (bounded), before exiting."""
+def init_ros(args: list[str] | None = None) -> None:
+    """rclpy.init without rclpy's signal handlers: a StopRequest handles Ctrl-C and SIGTERM."""
+    ensure_log_dir()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+
+
+class StopRequest:
+    """SIGINT/SIGTERM as a flag the spin loop polls between callbacks, not as an exception.
+
+    rclpy's handlers raise KeyboardInterrupt wherever the main thread happens to be; inside a
+    subscription callback pybind11 turns it into a TypeError, and the process dies mid-message.
+    A second signal while stopping raises KeyboardInterrupt, for a user who insists. Outside the main
+    thread (where Python cannot install handlers, and signals do not arrive) it only holds the flag.
+    """
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._previous: dict = {}
+
+    def __enter__(self) -> "StopRequest":
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {s: signal.signal(s, self._on_signal) for s in STOP_SIGNALS}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+
+    def _on_signal(self, signum, _frame) -> None:
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = signum
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+
+def sleep_unless(stop: StopRequest, seconds: float, slice_s: float = 0.05) -> None:
+    """time.sleep that returns within slice_s of a stop request."""
+    end = time.monotonic() + seconds
+    while not stop and (left := end - time.monotonic()) > 0:
+        time.sleep(min(left, slice_s))
+
+
+def drain(publishers, stop: StopRequest, timeout_s: float = 10.0) -> None:
+    """Wait until reliable subscribers acknowledged everything published (bounded, and cut short by a
+    stop request), before exiting."""
     deadline = time.monotonic() + timeout_s
     for pub in publishers:
-        while rclpy.ok() and time.monotonic() < deadline and not pub.wait_for_all_acked(Duration(seconds=0.1)):
+        while rclpy.ok() and not stop and time.monotonic() < deadline \
+                and not pub.wait_for_all_acked(Duration(seconds=0.1)):
             pass

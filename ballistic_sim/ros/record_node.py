@@ -31,7 +31,7 @@ from ..recording import RUN_METADATA, run_metadata
 from ..recording.bag import COMPRESSIONS, BagWriter
 from ..recording.cdr import stamp_ns
 from . import topics
-from .lifecycle import ensure_log_dir
+from .lifecycle import StopRequest, init_ros
 
 
 DRAINED_AFTER_S = 0.5  # no callback for this long: the subscription queues are empty
@@ -152,14 +152,14 @@ def main(argv: list[str] | None = None) -> int:
     except RecordingError as e:
         print(f"record: error: {e}", file=sys.stderr)
         return 2
-    ensure_log_dir()
-    rclpy.init(args=argv)
+    init_ros(argv)
     node = RecorderNode(bag, selected, args.reorder_window, args.stop_when_finished)
     node.get_logger().info(f"recording {len(selected)} topics to {output}")
     status = 0
     try:
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
+        with StopRequest() as stop:
+            while rclpy.ok() and not node.done and not stop:
+                rclpy.spin_once(node, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:

@@ -20,7 +20,7 @@ from ..recording import RecordingError
 from ..recording.qos import parse_offered_qos
 from ..recording.reader import Recording
 from . import topics
-from .lifecycle import drain, ensure_log_dir
+from .lifecycle import StopRequest, drain, init_ros, sleep_unless
 
 DEFAULT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 WAIT_TIMEOUT_S = 60.0
@@ -49,46 +49,48 @@ def replay(path, rate: float = 1.0, loop: bool = False, selected: list[str] | No
     missing = [n for n in names if n not in recording.topics]
     if missing:
         raise RecordingError(f"{path} has no topic(s) {', '.join(missing)}; it has {', '.join(recording.topics)}")
-    ensure_log_dir()
-    rclpy.init()
+    init_ros()
     node = rclpy.create_node("replay")
     published = Published({n: 0 for n in names})
     published.problem = recording.problem
     try:
-        pubs = {}
-        for name in names:
-            info = recording.topics[name]
-            try:
-                cls = topics.message_class(info.type_name)
-            except ValueError as e:
-                raise RecordingError(f"topic {name}: {e}") from None
-            offered = parse_offered_qos(info.metadata.get("offered_qos_profiles", ""))
-            pubs[name] = node.create_publisher(cls, name, offered[0] if offered else DEFAULT_QOS)
-        own_clock = clock and topics.CLOCK.name not in pubs
-        clock_pub = node.create_publisher(Clock, topics.CLOCK.name, topics.CLOCK.qos) if own_clock else None
-        deadline = time.monotonic() + WAIT_TIMEOUT_S
-        while wait_for_subscribers and min(p.get_subscription_count() for p in pubs.values()) < wait_for_subscribers:
-            if time.monotonic() > deadline:
-                raise RecordingError(f"no {wait_for_subscribers} subscriber(s) on every replayed topic "
-                                     f"after {WAIT_TIMEOUT_S:.0f} s")
-            rclpy.spin_once(node, timeout_sec=0.05)
-        while True:
-            wall0, t0, last_clock = time.monotonic(), None, None
-            for m in recording.messages(names):
-                t0 = m.log_time if t0 is None else t0
-                wait = wall0 + (m.log_time - t0) * 1e-9 / rate - time.monotonic()
-                if wait > 0:
-                    time.sleep(wait)
-                if not rclpy.ok():
+        with StopRequest() as stop:
+            pubs = {}
+            for name in names:
+                info = recording.topics[name]
+                try:
+                    cls = topics.message_class(info.type_name)
+                except ValueError as e:
+                    raise RecordingError(f"topic {name}: {e}") from None
+                offered = parse_offered_qos(info.metadata.get("offered_qos_profiles", ""))
+                pubs[name] = node.create_publisher(cls, name, offered[0] if offered else DEFAULT_QOS)
+            own_clock = clock and topics.CLOCK.name not in pubs
+            clock_pub = node.create_publisher(Clock, topics.CLOCK.name, topics.CLOCK.qos) if own_clock else None
+            deadline = time.monotonic() + WAIT_TIMEOUT_S
+            while wait_for_subscribers and min(p.get_subscription_count() for p in pubs.values()) < wait_for_subscribers:
+                if time.monotonic() > deadline:
+                    raise RecordingError(f"no {wait_for_subscribers} subscriber(s) on every replayed topic "
+                                         f"after {WAIT_TIMEOUT_S:.0f} s")
+                if stop:
                     return published
-                if clock_pub is not None and m.log_time != last_clock:
-                    clock_pub.publish(_clock_bytes(m.log_time))
-                    last_clock = m.log_time
-                pubs[m.topic].publish(m.data)
-                published[m.topic] += 1
-            if not loop:
-                break
-        drain(pubs.values())
+                rclpy.spin_once(node, timeout_sec=0.05)
+            while True:
+                wall0, t0, last_clock = time.monotonic(), None, None
+                for m in recording.messages(names):
+                    t0 = m.log_time if t0 is None else t0
+                    wait = wall0 + (m.log_time - t0) * 1e-9 / rate - time.monotonic()
+                    if wait > 0:
+                        sleep_unless(stop, wait)
+                    if stop or not rclpy.ok():
+                        return published
+                    if clock_pub is not None and m.log_time != last_clock:
+                        clock_pub.publish(_clock_bytes(m.log_time))
+                        last_clock = m.log_time
+                    pubs[m.topic].publish(m.data)
+                    published[m.topic] += 1
+                if not loop:
+                    break
+            drain(pubs.values(), stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
