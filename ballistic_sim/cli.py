@@ -107,6 +107,8 @@ def _writable_dir(path: Path) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .recording import COMPRESSIONS
+
     parser = OneLineParser(
         prog="ballistic-sim",
         description="Volcanic ballistic bombs with in-flight collisions (Tsunematsu et al. 2014), "
@@ -126,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--mcap", metavar="FILE.mcap",
                      help="also write the eruption node's messages to a rosbag2-compatible MCAP (no DDS)")
     sim.add_argument("--rrd", metavar="FILE.rrd", help="also write a Rerun recording of the eruption")
-    sim.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
+    sim.add_argument("--compression", choices=COMPRESSIONS, default="zstd", help="MCAP chunk compression")
     sim.add_argument("--state-rate", type=rate_hz, default=50.0, metavar="HZ",
                      help="sim-time rate of particle states in the MCAP (the node's state_rate)")
     sim.add_argument("--marker-rate", type=rate_hz, default=10.0, metavar="HZ",

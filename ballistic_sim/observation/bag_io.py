@@ -223,20 +223,26 @@ def write_import(out, stack=None, tracks: dict | None = None, camera_info: Camer
 
 
 # -- track -------------------------------------------------------------------------------------------
-def iter_frames(path, topic: str, kelvin_per_count: float):
-    """(t, brightness temperature K, encoded image, encoding) of every frame of an image topic."""
+def iter_images(path, topic: str):
+    """(t, encoded image, encoding) of every frame of an image topic."""
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import Image
 
     from ..recording.reader import Recording
     from ..ros.conversions import to_seconds
-    from .thermal import decode
 
     with Recording(path) as rec:
         for m in rec.messages([topic]):
             msg = deserialize_message(m.data, Image)
-            image, enc = image_array(msg, topic)
-            yield to_seconds(msg.header.stamp), decode(image, enc, kelvin_per_count), image, enc
+            yield (to_seconds(msg.header.stamp), *image_array(msg, topic))
+
+
+def iter_frames(path, topic: str, kelvin_per_count: float):
+    """(t, brightness temperature K, encoded image, encoding) of every frame of an image topic."""
+    from .thermal import decode
+
+    for t, image, enc in iter_images(path, topic):
+        yield t, decode(image, enc, kelvin_per_count), image, enc
 
 
 def choose_image_topic(contents: MCAPContents, topic: str | None) -> str:

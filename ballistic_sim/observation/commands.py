@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..argtypes import positive_float, positive_int
-from ..recording import RecordingError
+from ..recording import COMPRESSIONS, RecordingError
 
 KPC_HELP = ("kelvin per count of 16UC1 frames; default: the MCAP's observation metadata kelvin_per_count, "
             "else the stored scene's camera.sensor.kelvin_per_count, else 0.04")
@@ -141,8 +141,8 @@ def _load_side(label: str, path: str, opt: _Options, args):
 
     from ..physics.scene import load_scene
     from .bag_io import (CAMERA_INFO_TYPE, IMAGE_TYPE, TRACKS_TYPE, camera_info_topic, choose_image_topic,
-                         iter_frames, read_camera_info, read_contents, read_deposit_distances, read_tracks,
-                         resolve_kelvin_per_count, scene_from_metadata, track_frames)
+                         iter_frames, iter_images, read_camera_info, read_contents, read_deposit_distances,
+                         read_tracks, resolve_kelvin_per_count, scene_from_metadata, track_frames)
     from .camera import PinholeCamera
     from .compare import Side
 
@@ -170,27 +170,21 @@ def _load_side(label: str, path: str, opt: _Options, args):
                                             else contents.image_topics[0])
     if tracks_topic is None and image_topic is None:
         raise RecordingError(f"{path}: neither a {TRACKS_TYPE} nor a {IMAGE_TYPE} topic")
-    frames = []
+    frames, n_frames = [], 0  # frames: (t, encoded image) for the .rrd
     kpc, kpc_source = resolve_kelvin_per_count(contents.metadata, opt.kelvin_per_count, path)
-    if image_topic is not None and (tracks_topic is None or not args.no_rrd):
-        stream = iter_frames(path, image_topic, kpc)
-
-        def keep(stream=stream):
+    if tracks_topic is None:
+        def keep(stream):
             for item in stream:
-                frames.append((item[0], item[2]))
+                if not args.no_rrd:
+                    frames.append((item[0], item[2]))
                 yield item
-        if tracks_topic is None:
-            tracks, n_frames = track_frames(keep(), args.threshold, args.background, **_tracker_kwargs(args))
-            notes.append(f"tracked {image_topic} ({n_frames} frames, {kpc:g} K/count from {kpc_source})")
-        else:
-            for _ in keep():
-                pass
-            n_frames = len(frames)
-        if args.no_rrd:
-            frames = []
+        tracks, n_frames = track_frames(keep(iter_frames(path, image_topic, kpc)), args.threshold, args.background,
+                                        **_tracker_kwargs(args))
+        notes.append(f"tracked {image_topic} ({n_frames} frames, {kpc:g} K/count from {kpc_source})")
     else:
-        n_frames = 0
-    if tracks_topic is not None:
+        if image_topic is not None and not args.no_rrd:  # shown beside the tracks: no need to decode them
+            frames = [(t, image) for t, image, _ in iter_images(path, image_topic)]
+            n_frames = len(frames)
         tracks = read_tracks(path, tracks_topic)
         notes.append(f"tracks from {tracks_topic}")
     info = None
@@ -289,7 +283,7 @@ def add_commands(sub) -> None:
     imp.add_argument("--kelvin-per-count", type=positive_float, default=0.04, metavar="K",
                      help="kelvin per count of 16-bit frames, stored in the metadata (default 0.04)")
     imp.add_argument("--frame-id", default="thermal_optical", help="header frame_id (default thermal_optical)")
-    imp.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
+    imp.add_argument("--compression", choices=COMPRESSIONS, default="zstd", help="MCAP chunk compression")
     imp.add_argument("--out", required=True, metavar="FILE.mcap", help="the MCAP to write")
     imp.set_defaults(run=_import)
 
@@ -303,7 +297,7 @@ def add_commands(sub) -> None:
     tr.add_argument("--topic", help="image topic, e.g. /thermal/image_raw or /observation/thermal/image_raw "
                                     "(default: the file's only image topic)")
     tr.add_argument("--out", metavar="FILE.mcap", help="output MCAP (default: FILE.tracks.mcap)")
-    tr.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
+    tr.add_argument("--compression", choices=COMPRESSIONS, default="zstd", help="MCAP chunk compression")
     _add_tracker_options(tr)
     tr.set_defaults(run=_track)
 

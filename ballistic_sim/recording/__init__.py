@@ -9,6 +9,9 @@ from __future__ import annotations
 import yaml
 
 
+COMPRESSIONS = ("zstd", "lz4", "none")  # MCAP chunk compressions (bag.py maps them to mcap's types)
+
+
 class RecordingError(Exception):
     """A recording that cannot be written or read; the message says which file and why."""
 

@@ -15,11 +15,11 @@ import yaml
 from mcap.writer import CompressionType, Writer
 
 from .. import __version__
-from . import RecordingError
+from . import COMPRESSIONS, RecordingError
 from .msgdefs import DefinitionNotFound, full_text
 from .qos import offered_qos_yaml, profile_dict
 
-COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+MCAP_COMPRESSION = dict(zip(COMPRESSIONS, (CompressionType.ZSTD, CompressionType.LZ4, CompressionType.NONE)))
 ROSBAG2_METADATA_VERSION = 9
 
 
@@ -55,7 +55,7 @@ class BagWriter:
             self._file = open(self.path, "wb")
         except OSError as e:
             raise RecordingError(f"cannot write {self.path}: {e.strerror}") from None
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=COMPRESSIONS[compression])
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=MCAP_COMPRESSION[compression])
         self.compression = compression
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, _Channel] = {}

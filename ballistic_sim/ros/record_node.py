@@ -26,9 +26,8 @@ from rclpy.utilities import remove_ros_args
 from ballistic_sim_msgs.msg import EruptionStatus
 from std_msgs.msg import String
 
-from ..recording import RecordingError
-from ..recording import RUN_METADATA, run_metadata
-from ..recording.bag import COMPRESSIONS, BagWriter
+from ..recording import COMPRESSIONS, RUN_METADATA, RecordingError, run_metadata
+from ..recording.bag import BagWriter
 from ..recording.cdr import stamp_ns
 from . import topics
 from .lifecycle import StopRequest, init_ros
@@ -124,7 +123,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="MCAP file to write (default: eruption_YYYYmmdd-HHMMSS.mcap here)")
     p.add_argument("--topics", nargs="+", metavar="TOPIC", default=None,
                    help=f"topics to record (default: all of {', '.join(t.name for t in topics.ERUPTION_TOPICS)})")
-    p.add_argument("--compression", choices=sorted(COMPRESSIONS), default="zstd", help="chunk compression")
+    p.add_argument("--compression", choices=COMPRESSIONS, default="zstd", help="chunk compression")
     p.add_argument("--rrd", default=None, metavar="FILE.rrd", help="also convert the recording to a Rerun file")
     p.add_argument("--stop-when-finished", action="store_true",
                    help="stop once the eruption node reported the end and has left (it leaves only after "
