@@ -199,6 +199,8 @@ def test_track_errors(imported, tmp_path, capsys):
     assert_one_line_error(rc, err, "no topic /thermal/image_raw")
     rc, _, err = run_main(["track", imported, "--topic", "/observation/tracks", "--out", tmp_path / "x.mcap"], capsys)
     assert_one_line_error(rc, err, "not sensor_msgs/msg/Image")
+    rc, _, err = run_main(["track", imported, "--max-missed", "-1", "--out", tmp_path / "x.mcap"], capsys)
+    assert_one_line_error(rc, err, "--max-missed", "non-negative")  # would end every track at once
 
 
 # -- compare -----------------------------------------------------------------------------------------

@@ -10,7 +10,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..argtypes import positive_float, positive_int
+from ..argtypes import non_negative_int, positive_float, positive_int
 from ..recording import COMPRESSIONS, RecordingError
 
 KPC_HELP = ("kelvin per count of 16UC1 frames; default: the MCAP's observation metadata kelvin_per_count, "
@@ -258,7 +258,7 @@ def _add_tracker_options(p) -> None:
                    help="assignment gate around a track's predicted position (default 2 px)")
     p.add_argument("--gate-new", type=positive_float, default=8.0, metavar="PX",
                    help="gate for a track with one point, whose motion is unknown (default 8 px)")
-    p.add_argument("--max-missed", type=int, default=2, metavar="N", help="frames a track may miss (default 2)")
+    p.add_argument("--max-missed", type=non_negative_int, default=2, metavar="N", help="frames a track may miss (default 2)")
     p.add_argument("--min-length", type=positive_int, default=3, metavar="N", help="shortest track kept (default 3)")
 
 
