@@ -3,9 +3,9 @@ drag and collisions within 5x the vacuum run, warm).
 
 Rows, medians of --repeat (runs alternated so that all see the same machine load; each engine warmed
 once first, so no compile or cache load is counted): the compiled engine in vacuum, the compiled engine
-with sphere drag (the scene's `air: {}` defaults, tolerance 1e-3 m), and with --python the reference
-engine with drag (one run: ~2 minutes). Pair tests, filter passes and searches are the compiled run's
-counters.
+with sphere drag (the scene's `air: {}` defaults, tolerance 1e-3 m) with its default broad phase (the
+cells with envelope events) and with all pairs, and with --python the reference engine with drag (one
+run: ~1 minute).
 
     .venv/bin/python benchmarks/air_engine.py [--repeat 5] [--python]   # benchmarks/results/air_engine.{json,md}
     .venv/bin/python benchmarks/air_engine.py --quick                   # 1 s of bursts, to benchmarks/results/quick/
@@ -38,7 +38,9 @@ def main(argv=None) -> int:
     overrides = ["bursts.last_burst_time=1"] if args.quick else []
     vacuum = apply_overrides(load_scene(REPO / "config" / "stromboli_table2.yaml"), overrides)
     drag = apply_overrides(vacuum, ["air={}"])
-    runs = {"compiled, vacuum": lambda: simulate_compiled(vacuum), "compiled, sphere drag": lambda: simulate_compiled(drag)}
+    runs = {"compiled, vacuum": lambda: simulate_compiled(vacuum),
+            "compiled, sphere drag (cells)": lambda: simulate_compiled(drag),
+            "compiled, sphere drag, all pairs": lambda: simulate_compiled(drag, broadphase="none")}
     times = {name: [] for name in runs}
     last = {}
     for name, run in runs.items():

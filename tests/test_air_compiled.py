@@ -1,5 +1,6 @@
 """Drag in the compiled engine: the reference engine's events bit for bit (it has no filter: every pair
-is searched), a filter that never drops a contact, slots that grow, and the all-pairs-only rule."""
+is searched) with all pairs and with cells (whose lines only bound drag flights: envelope events), a
+filter that never drops a contact, slots that grow."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,13 +8,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ballistic_sim.errors import UserError
 from ballistic_sim.physics.air.config import Air, Wind
 from ballistic_sim.physics.compiled import drag as compiled_drag
+from ballistic_sim.physics.compiled import engine as engine_module
 from ballistic_sim.physics.compiled.engine import CompiledEngine
 from ballistic_sim.physics.compiled.simulate import simulate_compiled
 from ballistic_sim.physics.engine import Engine, EngineConfig
-from ballistic_sim.physics.sampling import InitialState
+from ballistic_sim.physics.sampling import InitialState, sample
 from ballistic_sim.physics.scene import apply_overrides, load_scene
 from ballistic_sim.physics.simulate import simulate
 
@@ -38,10 +39,12 @@ def assert_same_tables(a: dict, b: dict):
         assert np.array_equal(np.asarray(a[k]), np.asarray(b[k]), equal_nan=True), k
 
 
+@pytest.mark.parametrize("broadphase", ["none", "cells"])
 @pytest.mark.parametrize("air", AIRS.values(), ids=AIRS.keys())
-def test_compiled_drag_gives_the_reference_engines_events_bit_for_bit(air):
+def test_compiled_drag_gives_the_reference_engines_events_bit_for_bit(air, broadphase):
     s = scene(air, ["vent.offset_sigma=1.5"])
-    reference, compiled = simulate(s), simulate_compiled(s)
+    reference, compiled = simulate(s), simulate_compiled(s, broadphase=broadphase)
+    assert compiled.summary["broadphase"] == broadphase
     assert compiled.summary["collisions"] > 5
     assert_same_tables(reference.deposits, compiled.deposits)
     assert_same_tables(reference.collisions, compiled.collisions)
@@ -50,9 +53,10 @@ def test_compiled_drag_gives_the_reference_engines_events_bit_for_bit(air):
     assert compiled.summary["flights_drag"] > 0
 
 
-def test_compiled_drag_passes_the_audit_and_collisions_off():
+@pytest.mark.parametrize("broadphase", ["none", "cells"])
+def test_compiled_drag_passes_the_audit_and_collisions_off(broadphase):
     s = scene(AIRS["sphere"], ["vent.offset_sigma=1.5"])  # a packed vent: many ejection overlaps
-    assert simulate_compiled(s, audit=True).audit["particles"] > 100
+    assert simulate_compiled(s, broadphase=broadphase, audit=True).audit["particles"] > 100
     off_ref, off = simulate(s, collisions=False), simulate_compiled(s, collisions=False)
     assert_same_tables(off_ref.deposits, off.deposits) and off.summary["collisions"] == 0
 
@@ -66,12 +70,23 @@ def test_a_flight_longer_than_its_slot_runs_again_with_larger_slots(monkeypatch)
     assert_same_tables(normal.collisions, small.collisions)
 
 
-def test_drag_runs_with_all_pairs_and_refuses_cells_in_one_line():
-    s = scene(AIRS["sphere"])
-    assert simulate_compiled(s, broadphase="auto").summary["broadphase"] == "none"
-    with pytest.raises(UserError, match="all pairs") as err:
-        simulate_compiled(s, broadphase="cells")
-    assert "\n" not in str(err.value)
+def test_drag_chooses_cells_and_they_find_what_all_pairs_find():
+    """Small cells (the floor: D + 2 skin) and a thin skin: bombs cross cells and outgrow their lines
+    all the time, and every contact is still found, bit for bit (without the envelope events a bomb
+    strays beyond its cells' reach and contacts are missed)."""
+    s = scene(AIRS["wind, Cd table, reduced-drag zone"], ["bursts.last_burst_time=2"])
+    assert simulate_compiled(s, broadphase="auto").summary["broadphase"] == "cells"
+    init, config = sample(s, s.seed), EngineConfig.from_scene(s)
+    every = CompiledEngine(init, config, "none").run()
+    floor = (init.diameter.max() * (1 + 2 * engine_module.SKIN_FACTOR)) * (1 + engine_module.CELL_MARGIN)
+    cells = CompiledEngine(init, config, "cells", cell_size=floor).run()
+    assert len(every.collision_rows) > 20
+    assert np.array_equal(every.collision_rows, cells.collision_rows)
+    assert np.array_equal(every.landing, cells.landing)
+    assert cells.counters["relines"] > 1000 and cells.counters["crossings"] > 10_000
+    assert cells.counters["pair_tests"] < every.counters["pair_tests"] / 3
+    with pytest.raises(ValueError, match="skin"):
+        CompiledEngine(init, config, "cells", cell_size=init.diameter.max() * 1.01)
 
 
 def _pair(d, rho, p1, v1, p2, v2, t2):
@@ -92,9 +107,11 @@ def test_the_filter_never_drops_a_contact_the_search_finds(d, rho, p1, v1, p2, v
     the whole run equals the reference engine's (which searches every pair)."""
     init = _pair(d, rho, p1, v1, p2, v2, t2)
     config = EngineConfig(air=Air(wind=Wind(speed=wind, toward_deg=30.0)))
-    engine = CompiledEngine(init, config, "none")
-    engine.run()
     reference = list(Engine(init, config).events())
-    compiled = list(engine.events())
-    assert [type(e).__name__ for e in compiled] == [type(e).__name__ for e in reference]
-    assert [e.t for e in compiled] == [e.t for e in reference]
+    floor = max(d) * (1 + 2 * engine_module.SKIN_FACTOR) * (1 + engine_module.CELL_MARGIN)
+    for broadphase, size in (("none", None), ("cells", floor)):
+        engine = CompiledEngine(init, config, broadphase, cell_size=size)
+        engine.run()
+        compiled = list(engine.events())
+        assert [type(e).__name__ for e in compiled] == [type(e).__name__ for e in reference]
+        assert [e.t for e in compiled] == [e.t for e in reference]

@@ -237,6 +237,8 @@ def test_the_drag_speed_benchmark_writes_its_table(tmp_path):
 
     assert air_engine.main(["--quick", "--out", str(tmp_path)]) == 0
     rows = json.loads((tmp_path / "air_engine.json").read_text())["rows"]
-    assert [r["run"] for r in rows] == ["compiled, vacuum", "compiled, sphere drag"]
+    assert [r["run"] for r in rows] == ["compiled, vacuum", "compiled, sphere drag (cells)",
+                                        "compiled, sphere drag, all pairs"]
     assert rows[1]["flights_drag"] > 0 and rows[0]["flights_drag"] == 0
-    assert "| compiled, sphere drag |" in (tmp_path / "air_engine.md").read_text()
+    assert rows[1]["collisions"] == rows[2]["collisions"]
+    assert "| compiled, sphere drag (cells) |" in (tmp_path / "air_engine.md").read_text()

@@ -17,6 +17,12 @@ crossing times) every contact partner is within the 27 neighbouring cells at the
 The cell a particle is booked in changes only at its crossing events (and when it is re-anchored or
 the grid is rebuilt), never by recomputing it from a position: the bookkeeping stays consistent with the
 crossing times whatever their rounding. Cell sizes adapt at each rebuild (``adapt_cells``).
+
+Under drag a bomb only stays near its line: within the flight model's *skin* until ``line_ends``
+(``compiled/drag.py``: the bound on its deviation from the parabola through its line state), so the
+cells are at least D + 2 skin (engine.py) and an envelope event (``schedule_reline``, a crossing-kind
+event with code RELINE) restarts its line from where it truly is before the bound runs out; a bomb
+that it moves into another cell is then tested against its new neighbours (handlers.on_reline).
 """
 from __future__ import annotations
 
@@ -27,9 +33,9 @@ from numba import njit
 
 from .kernels import FLAT, INLINE
 from .layout import (AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, CROSSING, CROSSINGS, CVER, CX, DONE,
-                     EMPTY, FRAME_T, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, N_AIR, NXT, PAIR_TESTS, PRV, SLOT,
-                     T0, THETA, THETA_K, TLAND)
-from .models import frame_line
+                     EMPTY, FRAME_T, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, N_AIR, NXT, PAIR_TESTS, PRV, RELINE,
+                     SLOT, T0, THETA, THETA_K, TLAND)
+from .models import frame_line, line_ends
 from .queue import push
 from .state import anchor
 
@@ -105,11 +111,24 @@ def schedule_crossing(S, i, now):
 
 
 @njit(**FLAT)
+def schedule_reline(S, i):
+    """The envelope event of i's current line (a crossing-kind event, so its CVER outdates it with the
+    line): when the flight model stops vouching that i stays within its skin of the line. Never for
+    an exact line (line_ends is inf)."""
+    F = S.F
+    t = F[i, T0] + line_ends(S.flight, i, anchor(F, i))
+    if t < F[i, TLAND]:
+        push(S.h, S.hk, S.qsize, t, CROSSING, i, RELINE, S.I[i, CVER], 0, t, 0.0)
+
+
+@njit(**FLAT)
 def grid_enter(S, i, now):
-    """Book i (just anchored at ``now``) in its cell and schedule its first crossing."""
+    """Book i (just anchored or relined at ``now``) in its cell and schedule its first crossing and the
+    end of its line."""
     place(S, i, now)
     link(i, S.I, S.head, S.pi[MASK])
     schedule_crossing(S, i, now)
+    schedule_reline(S, i)
 
 
 @njit(**FLAT)
@@ -141,6 +160,7 @@ def rebook_all(S, now):
         link(i, I, S.head, S.pi[MASK])
         I[i, CVER] += 1
         schedule_crossing(S, i, now)
+        schedule_reline(S, i)
 
 
 @njit(**FLAT)

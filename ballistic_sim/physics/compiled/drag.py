@@ -21,6 +21,11 @@ farther apart than ``sigma`` wherever their local parabolas' straight relative m
 falling with gravity) keeps more than ``sigma + (acc_i + acc_j) tau^2 / 2`` between them; the test
 checks that on four windows of the horizon.
 
+The cells (``cells.py``) get the same bound as lines: each bomb's ``frame_line`` is the line of the
+parabola through its *line state* (its anchor, or where it was last relined), which it stays within
+``skin`` of until ``line_ends`` (acc d^2/2 = skin, acc its flight's largest bound from that state's step
+to the landing); there the engine relines it (``reline``) from its true state.
+
 Failures cannot raise inside the loop: a flight that needs more knots than a bomb's slot holds or
 whose step size underflows is recorded in ``status`` (and the bomb lands at once, so the run ends
 quickly); the engine then runs again with larger slots, or raises ``FlightError`` as the Python model.
@@ -55,6 +60,7 @@ class DragFlights(NamedTuple):
     air: Any  # air.model.AirModel
     tolerance: float
     ground_z: float
+    skin: float  # m: how far a bomb may stray from its cells' line before it is relined (cells only)
     diameter: np.ndarray  # (N,)
     density: np.ndarray  # (N,)
     knots: np.ndarray  # (N, slot, hermite.WIDTH): each bomb's flight from its current anchor
@@ -65,18 +71,20 @@ class DragFlights(NamedTuple):
     step_acc: np.ndarray  # (N, slot): the same bound, step by step
     later_acc: np.ndarray  # (N, slot): its largest from each step to the landing
     memo: np.ndarray  # (N, 7): the last state ``advance`` gave out and its time on the flight
+    line: np.ndarray  # (N, 7): the time on the flight and the state its cells' line starts from
     work: np.ndarray  # the integrator's work array
     cwork: np.ndarray  # the contact search's
     tally: np.ndarray  # int64: DRAG, PARABOLA, STATUS, FAILED
 
     @classmethod
-    def of(cls, drag, slot: int = SLOT) -> "DragFlights":
+    def of(cls, drag, slot: int = SLOT, skin: float = 0.0) -> "DragFlights":
         """Storage for a run of the Python model ``drag`` (a ``flight.drag.Drag``: its air, tolerance,
-        ground and bombs) with ``slot`` knots per bomb."""
+        ground and bombs) with ``slot`` knots per bomb and the cells' ``skin``."""
         n = len(drag.diameter)
-        return cls(drag.gravity, drag.air, drag.tolerance, drag.ground_z, drag.diameter, drag.density,
+        return cls(drag.gravity, drag.air, drag.tolerance, drag.ground_z, float(skin), drag.diameter, drag.density,
                    np.zeros((n, slot, WIDTH)), np.zeros(n, np.int64), np.full((n, 6), np.nan), np.zeros(n),
-                   np.zeros(n), np.zeros((n, slot)), np.zeros((n, slot)), np.full((n, 7), np.nan), np.empty(WORK_SHAPE),
+                   np.zeros(n), np.zeros((n, slot)), np.zeros((n, slot)), np.full((n, 7), np.nan),
+                   np.full((n, 7), np.nan), np.empty(WORK_SHAPE),
                    np.empty(contact.WORK_SHAPE),
                    np.array([0, 0, 0, -1], np.int64))
 
@@ -167,8 +175,10 @@ def _fly(f, i, s):
     f.count[i], f.landing[i] = n, tau
     f.acc[i] = _deviation_rates(f.knots[i], n, f.gravity, f.step_acc[i], f.later_acc[i])
     f.memo[i, 6] = math.nan
+    f.line[i, 0] = 0.0
     for c in range(6):
         a[i, c] = s[c]
+        f.line[i, 1 + c] = s[c]
 
 
 # -- the flight-model interface (models.py) -------------------------------------------------------
@@ -198,11 +208,22 @@ def _shared_end(flight, i, ei, j, ej, horizon):
 
 @njit(**INLINE)
 def contact_time(flight, i, si, ei, j, sj, ej, sigma, horizon):
-    """``Drag.contact_times`` for one pair: the states lie ``ei``, ``ej`` after the anchors."""
+    """``Drag.contact_times`` for one pair: the states lie ``ei``, ``ej`` after the anchors. The rigorous
+    filter first (its False means inf), so that the cells' candidates skip the search as all pairs do;
+    the search runs on the lower id's time axis, so that a pair's root does not depend on which of the
+    two a broad phase tests against the other."""
+    if not contact_possible(flight, i, si, ei, j, sj, ej, sigma, horizon):
+        return math.inf
+    if j < i:
+        return _search(flight, j, ej, i, ei, sigma, horizon) - ej
+    return _search(flight, i, ei, j, ej, sigma, horizon) - ei
+
+
+@njit(**INLINE)
+def _search(flight, i, ei, j, ej, sigma, horizon):
     end = ei + _shared_end(flight, i, ei, j, ej, horizon)
-    t = contact.contact_time(flight.knots[i], flight.count[i], flight.knots[j], flight.count[j], ei - ej, ei, end,
-                             sigma, flight.cwork)
-    return t - ei
+    return contact.contact_time(flight.knots[i], flight.count[i], flight.knots[j], flight.count[j], ei - ej, ei, end,
+                                sigma, flight.cwork)
 
 
 @njit(**INLINE)
@@ -308,9 +329,33 @@ def meets_again(flight):
 
 @njit(**INLINE)
 def frame_line(flight, i, t0, s, T):
-    """The local parabola's line in the cells' frame: the centre of the envelope (the cells broad
-    phase does not fly drag: the engine runs air scenes with all pairs)."""
-    return parabola.frame_line(flight, i, t0, s, T)
+    """The line of the parabola through the bomb's line state (``line``: its anchor, or where it was last
+    relined) in the cells' frame: the centre of the envelope (module doc), written from ``t0``."""
+    flown(flight, i, s)
+    q = flight.line[i]
+    e = q[0]
+    a, w = parabola.frame_line(flight, i, t0 + e, (q[1], q[2], q[3], q[4], q[5], q[6]), T)
+    return (a[0] - w[0] * e, a[1] - w[1] * e, a[2] - w[2] * e), w  # as a line from the anchor's time t0
+
+
+@njit(**INLINE)
+def line_ends(flight, i, s):
+    """When the deviation bound from the line state, ``A d^2 / 2`` with A the flight's largest
+    ``step_acc`` from that state's step to the landing, reaches the skin."""
+    flown(flight, i, s)
+    e = flight.line[i, 0]
+    k, _ = hermite.step_at(flight.knots[i], flight.count[i], e)
+    a = flight.later_acc[i, k] if flight.count[i] > 1 else 0.0
+    return e + math.sqrt(2.0 * flight.skin / a) if a > 0.0 else math.inf
+
+
+@njit(**INLINE)
+def reline(flight, i, s, e):
+    x = advance(flight, i, s, e)
+    q = flight.line[i]
+    q[0] = e
+    for c in range(6):
+        q[1 + c] = x[c]
 
 
 models.FLIGHT[DragFlights] = sys.modules[__name__]

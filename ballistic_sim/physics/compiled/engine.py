@@ -42,7 +42,6 @@ from typing import Iterator
 
 import numpy as np
 
-from ...errors import UserError
 from ..engine import BurstEvent, CollisionEvent, DepositEvent, EngineConfig, Event, EventStormError
 from ..flight.parabola import Parabola
 from ..landing import first_contact
@@ -57,6 +56,7 @@ AUTO_CELLS_AIRBORNE = 12_000  # "auto": the cells' break-even peak of bombs in t
 CELL_FACTOR = 2.0
 CELL_MARGIN = 1e-3
 CELL_MAX_FACTOR = 8.0  # adaptive cells (cells.adapt_cells) stay within [d_max (1 + CELL_MARGIN), this x d_max]
+SKIN_FACTOR = 0.25  # drag with cells: the skin, times d_max (cells and the envelope events, see cells.py)
 HEAP_ROWS = 4  # initial heap slots per particle (it grows while running, see queue.py)
 
 
@@ -86,25 +86,24 @@ class CompiledEngine:
         self.model = config.flight_for(initial)  # the Python flight model (drag: per-bomb parameters)
         self.flight = self.model  # the compiled one, once run() has run
         self.slot = 0  # drag: knots per bomb (0: drag.SLOT; run() enlarges it if a flight needs more)
-        if config.air is not None:  # drag flies with all pairs: the cells need a straight-line frame
-            if broadphase == "cells":
-                raise UserError("air: the compiled engine flies drag with all pairs; use --broadphase none "
-                                "or auto")
-            broadphase = "none"
-        if broadphase == "auto":
-            cells = config.collisions and peak_airborne(initial, config) > AUTO_CELLS_AIRBORNE
-            broadphase = "cells" if cells else "none"
+        if broadphase == "auto":  # drag: cells at any size (a pair test costs ~100x the parabola's)
+            crowded = config.air is not None or peak_airborne(initial, config) > AUTO_CELLS_AIRBORNE
+            broadphase = "cells" if config.collisions and crowded else "none"
         self.broadphase = broadphase  # as resolved: "cells" or "none"
         self.origin = float(initial.burst_times[0]) if n else 0.0
         self.max_events = config.max_events or 1000 * n + 100_000
         d_max = float(initial.diameter.max()) if n else 1.0
-        floor = d_max * (1.0 + CELL_MARGIN)
+        # drag: a bomb strays up to the skin from its cells' line, so contacts span D + 2 skin of lines
+        self.skin = 0.0 if config.air is None else SKIN_FACTOR * d_max
+        reach = d_max + 2.0 * self.skin
+        floor = reach * (1.0 + CELL_MARGIN)
         self.adaptive = cell_size is None
-        self.cell_bounds = (floor, CELL_MAX_FACTOR * d_max)
+        self.cell_bounds = (floor, CELL_MAX_FACTOR * reach)
         if cell_size is None:
-            cell_size = CELL_FACTOR * d_max
+            cell_size = CELL_FACTOR * reach
         if not cell_size >= floor:
-            raise ValueError(f"cell_size must be >= the largest diameter times {1 + CELL_MARGIN} "
+            skin = f" plus twice the drag skin ({self.skin!r} m)" if self.skin else ""
+            raise ValueError(f"cell_size must be >= the largest diameter{skin} times {1 + CELL_MARGIN} "
                              f"({floor!r} m), got {cell_size!r}")
         self.cell_size = float(cell_size)
         g = config.gravity
@@ -149,7 +148,7 @@ class CompiledEngine:
         self.counters = {
             "processed": self.processed, "stale": self.stale, "guarded": self.guarded,
             "crossings": int(cnt[L.CROSSINGS]), "stale_crossings": int(cnt[L.STALE_CROSSINGS]),
-            "rebuilds": int(cnt[L.REBUILDS]), "pair_tests": int(cnt[L.PAIR_TESTS]),
+            "rebuilds": int(cnt[L.REBUILDS]), "relines": int(cnt[L.RELINES]), "pair_tests": int(cnt[L.PAIR_TESTS]),
             "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": int(S.hk.shape[0]), "purged": int(cnt[L.PURGED]),
             "cell_size_last": S.pf[L.CELL_X:L.CELL_Z + 1].tolist(),  # (x, y, z) in m, adaptive cells
             "axis_crossings": cnt[L.AXIS_CROSSINGS:L.AXIS_CROSSINGS + 3].tolist(),
@@ -189,7 +188,7 @@ class CompiledEngine:
         from . import drag
 
         self.slot = self.slot or drag.SLOT
-        return drag.DragFlights.of(self.model, self.slot)
+        return drag.DragFlights.of(self.model, self.slot, self.skin)
 
     def _flights_failed(self, flight) -> bool:
         """True if a drag flight outgrew its slot (run again with larger ones); raises as the Python model

@@ -12,11 +12,11 @@ from numba import njit
 from .broadphase import air_add, air_remove, air_sync, test_changed, test_new_layer, test_pair
 from .cells import cross, grid_enter, grid_leave, schedule_crossing
 from .kernels import FLAT, HOT, dot3, respond
-from .layout import (AIRBORNE, CELLS, COLLISIONS_ON, DEPOSIT, DEPOSITED, DONE, ELASTIC_BELOW, GUARDED, L_POS, L_T,
+from .layout import (AIRBORNE, CELLS, COLLISIONS_ON, CX, DEPOSIT, DEPOSITED, DONE, ELASTIC_BELOW, GUARDED, L_POS, L_T,
                      L_T_LOCAL, L_VEL, L_WHERE, MASS, NCOLL, ORIGIN, PARTNER, PX, PY, PZ, R_CR, R_ENERGY, R_NORMAL, R_POINT,
                      R_POS_I, R_POS_J, R_SPEED, R_T, R_T_LOCAL, R_V_I, R_V_J, R_VBEFORE_I, R_VBEFORE_J, RAD,
-                     RESTITUTION, STATUS, T0, TLAND, VER, VX, VY, VZ)
-from .models import advance, landing_time, meets_again, rest
+                     RELINE, RELINES, RESTITUTION, STATUS, T0, TLAND, VER, VX, VY, VZ)
+from .models import advance, landing_time, meets_again, reline, rest
 from .queue import push
 from .state import anchor
 
@@ -135,8 +135,26 @@ def on_collision(S, i, j, r):
         test_pair(S, i, j, t)
 
 
+@njit(**FLAT)
+def on_reline(S, i, t):
+    """i's line ends (cells.schedule_reline): start it again from i's state now, book i where that puts
+    it, and test its new neighbours if it moved to another cell (in the same cell every neighbour was
+    tested when it became one)."""
+    F, I = S.F, S.I
+    reline(S.flight, i, anchor(F, i), t - F[i, T0])
+    x, y, z = I[i, CX], I[i, CX + 1], I[i, CX + 2]
+    grid_leave(S, i)
+    grid_enter(S, i, t)
+    S.cnt[RELINES] += 1
+    if I[i, CX] != x or I[i, CX + 1] != y or I[i, CX + 2] != z:
+        test_changed(S, i, t, False)
+
+
 @njit(**HOT)
 def on_crossing(S, i, code, t):
+    if code == RELINE:
+        on_reline(S, i, t)
+        return
     axis, direction = code >> 1, 1 if code & 1 else -1
     cross(S, i, axis, direction)
     test_new_layer(S, i, axis, direction, t)

@@ -35,9 +35,10 @@ PROCESSED, STALE, GUARDED, CROSSINGS, STALE_CROSSINGS, REBUILDS, N_AIR, PAIR_TES
 N_ROWS, N_LOG = 9, 10
 # (MARK_CROSSINGS, MARK_TESTS: CROSSINGS and PAIR_TESTS at the last rebuild, for adapt_cells;
 # AXIS_CROSSINGS + axis: crossings of x, y, z faces, and MARK_AXIS + axis their counts at the last rebuild;
-# PURGED: outdated heap rows dropped before they were popped, loop.purge)
-MARK_CROSSINGS, MARK_TESTS, AXIS_CROSSINGS, MARK_AXIS, PURGED = 11, 12, 13, 16, 19
-N_COUNTERS = 20
+# PURGED: outdated heap rows dropped before they were popped, loop.purge; RELINES: the envelope events of
+# a flight model whose lines only bound its trajectories, cells.schedule_reline)
+MARK_CROSSINGS, MARK_TESTS, AXIS_CROSSINGS, MARK_AXIS, PURGED, RELINES = 11, 12, 13, 16, 19, 20
+N_COUNTERS = 21
 # collision rows (``rows``, one per collision in processing order): its time on the engine clock and
 # absolute, contact point, unit normal (i -> j), approach speed, energy lost, C_R applied, then the
 # positions, the velocities before and the velocities after of i and of j (3 columns each)
@@ -50,5 +51,6 @@ L_T_LOCAL, L_T, L_POS, L_VEL, L_WHERE = 0, 1, 2, 5, 8
 LAND_COLUMNS = 9
 # event kinds (crossings sort first at an instant, see loop.py) and particle status
 CROSSING = -1
+RELINE = 6  # a crossing event's code (2 axis + direction) for a bomb's envelope event (cells.schedule_reline)
 PENDING, AIRBORNE, DEPOSITED = 0, 1, 2
 EMPTY = -1

@@ -11,7 +11,7 @@ asks only about a bomb's current trajectory: ``s`` handed to ``advance``, ``land
 question are those anchors advanced by ``ei``/``ej`` (a numeric model reads its stored flight there:
 ``drag.py``).
 
-Adding a flight model: a kernel module with the four flight functions (as ``parabola.py``), one line in
+Adding a flight model: a kernel module with the flight functions below (as ``parabola.py``), one line in
 ``FLIGHT``, and its landing solvers in ``LANDING`` (or, as ``drag.py``, the module adds them when
 imported); adding a ground: a module with ``height``,
 ``normal`` and ``rest`` (as ``flat_ground.py``), one line in ``GROUND``, and its pairs in ``LANDING``. Landing is a
@@ -30,7 +30,8 @@ from . import dem_ground, flat_ground, parabola
 
 # Drag (compiled/drag.py) adds its own lines when it is imported, as the engine does only for a scene
 # with air: a vacuum run imports none of the air code.
-FLIGHT = {Parabola: parabola}  # class -> kernels: advance, contact_time, contact_possible, frame_line
+FLIGHT = {Parabola: parabola}  # class -> kernels: advance, contact_time, contact_possible, meets_again,
+#                                frame_line, line_ends, reline
 GROUND = {FlatGround: flat_ground, DemGround: dem_ground}  # class -> kernels: height, normal, rest
 LANDING = {(Parabola, FlatGround): parabola.landing_on_plane,  # (flight, ground) -> kernel
            (Parabola, DemGround): dem_ground.landing_on_dem}
@@ -58,7 +59,18 @@ def meets_again(flight):
 
 def frame_line(flight, i, t0, s, T):
     """``(a, w)``: the straight line ``a + w (t - t0)`` that bomb i, anchored at ``(t0, s)``, follows in the
-    cells' frame of reference time T (the cells broad phase's bound on displacement)."""
+    cells' frame of reference time T (the cells broad phase's bound on displacement): exactly, or, for a
+    model whose trajectories only stay near such lines, within the model's ``skin`` until ``line_ends``."""
+
+
+def line_ends(flight, i, s):
+    """The time after the anchor ``s`` until which bomb i stays within the model's skin of its current
+    ``frame_line`` (inf where the line is exact)."""
+
+
+def reline(flight, i, s, e):
+    """Start bomb i's ``frame_line`` afresh from its state ``e`` after its anchor ``s`` (a no-op where
+    the line is exact)."""
 
 
 def landing_time(flight, ground, i, s):
@@ -110,6 +122,16 @@ def _meets_again(flight):
 @overload(frame_line, inline="always")
 def _frame_line(flight, i, t0, s, T):
     return _kernel(FLIGHT, flight, "frame_line")
+
+
+@overload(line_ends, inline="always")
+def _line_ends(flight, i, s):
+    return _kernel(FLIGHT, flight, "line_ends")
+
+
+@overload(reline, inline="always")
+def _reline(flight, i, s, e):
+    return _kernel(FLIGHT, flight, "reline")
 
 
 @overload(height, inline="always")

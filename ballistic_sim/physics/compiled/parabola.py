@@ -88,3 +88,14 @@ def frame_line(flight, i, t0, s, T):
     g = flight.gravity
     d = t0 - T
     return (x, y, z + 0.5 * g * d * d), (vx, vy, vz + g * d)
+
+
+@njit(**INLINE)
+def line_ends(flight, i, s):
+    """The free-fall line is the trajectory itself: it never ends."""
+    return math.inf
+
+
+@njit(**INLINE)
+def reline(flight, i, s, e):
+    """Nothing to do: the line is exact."""

@@ -100,6 +100,8 @@ class Drag(NamedTuple):
         for k in range(len(sigma)):
             f1, e1 = self.located(int(ids1[k]), np.ascontiguousarray(p1[k]), np.ascontiguousarray(v1[k]))
             f2, e2 = self.located(int(ids2[k]), np.ascontiguousarray(p2[k]), np.ascontiguousarray(v2[k]))
+            if ids2[k] < ids1[k]:  # on the lower id's time axis: the same root whichever is tested first
+                f1, e1, f2, e2 = f2, e2, f1, e1
             end = e1 + min(float(horizon[k]), f1.landing_time - e1, f2.landing_time - e2)
             t = flights._contact_compiled(f1.knots, len(f1.knots), f2.knots, len(f2.knots), e1 - e2, e1, end,
                                           float(sigma[k]), work)
@@ -108,8 +110,9 @@ class Drag(NamedTuple):
 
     def frame_line(self, p, v, t0, T, ids):
         """The local parabola's line in the frame falling from ``T``: the centre of the envelope whose
-        radius grows as ``envelope.deviation_bound`` (+ the tolerance). The compiled engine flies drag
-        with all pairs (``compiled/drag.py``), so no broad phase uses it yet."""
+        radius grows as ``envelope.deviation_bound`` (+ the tolerance). The reference engine tests all
+        pairs; the compiled cells restart each bomb's line before its envelope outgrows their skin
+        (``compiled/drag.py``, ``line_ends``)."""
         return parabola.Parabola(self.gravity).frame_line(p, v, t0, T, ids)
 
 
