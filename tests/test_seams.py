@@ -166,8 +166,8 @@ from ballistic_sim.physics.sampling import InitialState
 initial = InitialState(burst_times=np.array([0.0]), burst=np.array([0]), position=np.array([[0.0, 0.0, 10.0]]),
                        velocity=np.array([[1.0, 0.0, 5.0]]), diameter=np.array([1.0]), density=np.array([2500.0]))
 S = state.new_state(initial, EngineConfig(), EngineConfig().flight, capacity=16, origin=0.0, cells=False,
-                    max_events=10, theta=1.0, cell_size=2.0, cell_bounds=(1.0, 8.0), theta_k=0.0, adaptive=False, members=np.array([0]),
-                    mstart=np.array([0, 1]))
+                    max_events=10, theta=1.0, cell_size=2.0, cell_bounds=(1.0, 8.0), theta_k=0.0, adaptive=False, adapt_k=4.0,
+                    members=np.array([0]), mstart=np.array([0, 1]))
 handlers.schedule_deposit(S, 0)
 stats = handlers.schedule_deposit.stats
 print(json.dumps({"t_land": S.F[0, L.TLAND], "hits": sum(stats.cache_hits.values()),

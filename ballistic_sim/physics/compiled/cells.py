@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from .kernels import FLAT, INLINE
-from .layout import (AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, CROSSING, CROSSINGS, CVER, CX, DONE,
+from .layout import (ADAPT_K, AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, CROSSING, CROSSINGS, CVER, CX, DONE,
                      EMPTY, FRAME_T, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, N_AIR, NXT, PAIR_TESTS, PRV, RELINE,
                      SLOT, T0, THETA, THETA_K, TLAND)
 from .models import frame_line, line_ends
@@ -189,7 +189,8 @@ def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mas
 # crossings sum_a u_a / s_a (u_a = C_a s_a, the axis's crossing rate times its size) are fewest for
 # s_a proportional to u_a: tall cells for plumes that rise and fall fast and spread slowly. Each size
 # moves by a factor within [1/2, 2] and stays in [CELL_MIN, CELL_MAX].
-ADAPT_K, ADAPT_POWER = 4.0, 1.0 / 3.5
+ADAPT_POWER = 1.0 / 3.5
+K_PARABOLA, K_DRAG = 4.0, 1.0  # K (the run's is pf[ADAPT_K], engine.py): drag's pair test costs ~1 us (its filter)
 
 
 @njit(**FLAT)
@@ -197,7 +198,7 @@ def adapt_cells(cnt, pf):
     crossings, tests = cnt[CROSSINGS] - cnt[MARK_CROSSINGS], cnt[PAIR_TESTS] - cnt[MARK_TESTS]
     if crossings == 0 and tests == 0:
         return
-    step = (ADAPT_K * crossings / tests) ** ADAPT_POWER if tests > 0 else 2.0
+    step = (pf[ADAPT_K] * crossings / tests) ** ADAPT_POWER if tests > 0 else 2.0
     old0, old1, old2 = pf[CELL_X], pf[CELL_Y], pf[CELL_Z]
     # u_a, and the sizes s_a = lam u_a of the target volume; an axis that a bound (or the step limits)
     # clamps is fixed there and the others share the rest of the volume (at most 3 rounds)
@@ -245,10 +246,10 @@ def mark_counts(cnt):
 @njit(**FLAT)
 def too_coarse(cnt, pf):
     """Adaptive cells: rebuild before THETA is up when the counts since the last rebuild would halve
-    the cells (pair tests > 45 crossings, see ADAPT_K) and already outweigh a rebuild (64 tests per
+    the cells (for the parabola: pair tests > 45 crossings, see K_PARABOLA) and already outweigh a rebuild (64 tests per
     airborne bomb): a dense burst is not left to crowd coarse cells until the next frame rebuild."""
     if max(pf[CELL_X], pf[CELL_Y], pf[CELL_Z]) <= pf[CELL_MIN]:
         return False
     tests = cnt[PAIR_TESTS] - cnt[MARK_TESTS]
     crossings = cnt[CROSSINGS] - cnt[MARK_CROSSINGS]
-    return tests > 64 * cnt[N_AIR] and tests * 0.5 ** (1.0 / ADAPT_POWER) > ADAPT_K * crossings
+    return tests > 64 * cnt[N_AIR] and tests * 0.5 ** (1.0 / ADAPT_POWER) > pf[ADAPT_K] * crossings

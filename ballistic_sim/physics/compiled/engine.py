@@ -48,6 +48,7 @@ from ..landing import first_contact
 from ..sampling import InitialState
 from . import layout as L
 from . import loop
+from .cells import K_DRAG, K_PARABOLA
 from .queue import grow_heap
 from .state import State, new_state
 
@@ -95,6 +96,7 @@ class CompiledEngine:
         d_max = float(initial.diameter.max()) if n else 1.0
         # drag: a bomb strays up to the skin from its cells' line, so contacts span D + 2 skin of lines
         self.skin = 0.0 if config.air is None else SKIN_FACTOR * d_max
+        self.adapt_k = K_PARABOLA if config.air is None else K_DRAG  # the cells' cost ratio (cells.py)
         reach = d_max + 2.0 * self.skin
         floor = reach * (1.0 + CELL_MARGIN)
         self.adaptive = cell_size is None
@@ -165,7 +167,7 @@ class CompiledEngine:
         cells = self.broadphase == "cells" and self.config.collisions
         S = new_state(self.initial, self.config, self._compiled_flight(), capacity=capacity, origin=self.origin,
                       cells=cells, max_events=self.max_events, theta=self.reframe_interval, cell_size=self.cell_size,
-                      cell_bounds=self.cell_bounds, theta_k=self.theta_k, adaptive=self.adaptive,
+                      cell_bounds=self.cell_bounds, theta_k=self.theta_k, adaptive=self.adaptive, adapt_k=self.adapt_k,
                       members=self._members, mstart=self._mstart)
         cnt = S.cnt
         run = loop.run if isinstance(S.flight, Parabola) else loop.run_air  # one cache index each

@@ -24,8 +24,8 @@ I_COLUMNS = 13
 # reference time, cell sizes, adaptive cells (cells.adapt_cells): bounds of the cell size and
 # THETA / sqrt(cell size) (0: THETA fixed). Gravity and the ground are the flight model's and the
 # ground's own (state.State.flight, .ground).
-RESTITUTION, ELASTIC_BELOW, ORIGIN, THETA, FRAME_T, CELL_X, CELL_Y, CELL_Z, CELL_MIN, CELL_MAX, THETA_K = range(11)
-PF_SIZE = 11
+RESTITUTION, ELASTIC_BELOW, ORIGIN, THETA, FRAME_T, CELL_X, CELL_Y, CELL_Z, CELL_MIN, CELL_MAX, THETA_K, ADAPT_K = range(12)
+PF_SIZE = 12
 # integer parameters (pi): ADAPT: resize the cells at each rebuild
 COLLISIONS_ON, CELLS, MAX_EVENTS, MASK, ADAPT = range(5)
 PI_SIZE = 5

@@ -49,7 +49,7 @@ def table_size(n: int) -> int:
 
 
 def new_state(initial, config, flight, *, capacity: int, origin: float, cells: bool, max_events: int, theta: float,
-              cell_size: float, cell_bounds: tuple[float, float], theta_k: float, adaptive: bool,
+              cell_size: float, cell_bounds: tuple[float, float], theta_k: float, adaptive: bool, adapt_k: float,
               members: np.ndarray, mstart: np.ndarray) -> State:
     """The state before the first burst, with a heap of ``capacity`` rows; ``flight``: the run's compiled
     flight model (models.FLIGHT)."""
@@ -73,7 +73,7 @@ def new_state(initial, config, flight, *, capacity: int, origin: float, cells: b
     pf = np.zeros(L.PF_SIZE)
     pf[[L.RESTITUTION, L.ELASTIC_BELOW, L.ORIGIN, L.THETA]] = (config.restitution, config.elastic_below, origin, theta)
     pf[L.CELL_X:L.CELL_Z + 1] = cell_size
-    pf[[L.CELL_MIN, L.CELL_MAX, L.THETA_K]] = (*cell_bounds, theta_k)
+    pf[[L.CELL_MIN, L.CELL_MAX, L.THETA_K, L.ADAPT_K]] = (*cell_bounds, theta_k, adapt_k)
     pi = np.zeros(L.PI_SIZE, dtype=np.int64)
     pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK, L.ADAPT]] = (
         int(config.collisions), int(cells), max_events, buckets - 1, int(adaptive))
