@@ -125,7 +125,7 @@ class ArrayReplay:
         # the ticks each piece is open at: start processed, end not (events_before in (start, end])
         ka = np.searchsorted(self.events_before, start, side="right")
         kb = np.searchsorted(self.events_before, end, side="right")
-        self._span = (start, end)  # every piece, for airborne_after
+        self._all = dict(bomb=bomb, start=start, end=end, t0=t0, p0=p0, v0=v0)  # for airborne_state
         keep = ka < kb  # a piece that opens and closes between two ticks is never seen
         by_tick = np.argsort(ka[keep], kind="stable")
         self._p = {name: a[keep][by_tick] for name, a in
@@ -160,10 +160,10 @@ class ArrayReplay:
         ticks = np.arange(k0, k1)
         mask = (ka[opened][None, :] <= ticks[:, None]) & (ticks[:, None] < kb[opened][None, :])
         row_tick, col = np.nonzero(mask)  # tick-major, bombs increasing within a tick
-        piece = opened[col]
-        ids = p["bomb"][piece]
-        dt = self.tick_local[k0 + row_tick] - p["t0"][piece]
-        position, velocity = self.flight.advance(p["p0"][piece], p["v0"][piece], dt, ids)
+        piece = opened.take(col)
+        ids = p["bomb"].take(piece)
+        dt = self.tick_local.take(row_tick + k0) - p["t0"].take(piece)
+        position, velocity = self.flight.advance(p["p0"].take(piece, axis=0), p["v0"].take(piece, axis=0), dt, ids)
         offsets = rows[k0:k1 + 1] - rows[k0]
         self._open = opened
         self._next_tick = k1
@@ -171,9 +171,15 @@ class ArrayReplay:
         return Chunk(e0=e0, e1=int(self.events_before[k1 - 1]), tick=ticks, t=self.tick_t[k0:k1],
                      events_before=self.events_before[k0:k1], final=ticks == self.n_ticks - 1, offsets=offsets,
                      ids=ids, position=np.asarray(position, float).reshape(-1, 3),
-                     velocity=np.asarray(velocity, float).reshape(-1, 3), n_collisions=p["ncoll"][piece])
+                     velocity=np.asarray(velocity, float).reshape(-1, 3), n_collisions=p["ncoll"].take(piece))
 
-    def airborne_after(self, processed: int) -> int:
-        """How many bombs are airborne once the first ``processed`` events have happened (progress)."""
-        start, end = self._span
-        return int(np.count_nonzero((start < processed) & (processed <= end)))
+    def airborne_state(self, t: float, processed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``SteppedRun.airborne_state(t)`` once the first ``processed`` events have been stepped."""
+        q = self._all
+        now, now_local = ((self.t_events[processed - 1], self.t_local_events[processed - 1]) if processed
+                          else (self.origin, 0.0))
+        t_local = now_local if t == now else t - self.origin
+        open_ = np.flatnonzero((q["start"] < processed) & (processed <= q["end"]))
+        ids = q["bomb"][open_]
+        p, v = self.flight.advance(q["p0"][open_], q["v0"][open_], t_local - q["t0"][open_], ids)
+        return ids, np.asarray(p, float).reshape(-1, 3), np.asarray(v, float).reshape(-1, 3)

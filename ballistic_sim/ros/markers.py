@@ -67,24 +67,37 @@ class MarkerBook:
         self._class = np.floor(np.log2(initial.diameter) / step).astype(np.int64)
         self._class_diameter = {int(c): float(2.0 ** ((c + 0.5) * step)) for c in np.unique(self._class)}
         self._shown: set[int] = set()
-        self._landed: list[DepositEvent] = []  # since the last tick
-        self._flashes: list[CollisionEvent] = []
+        self._landed: list[tuple[np.ndarray, np.ndarray]] = []  # (positions, ids) landed since the last tick
+        self._flashes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (points, i, j) since the last tick
         self._deposit_batches = 0
         self._collision_count = 0
 
     def on_event(self, event) -> None:
         if isinstance(event, DepositEvent):
-            self._landed.append(event)
+            self.landed(event.position[None, :], np.array([event.id]))
         elif isinstance(event, CollisionEvent):
-            self._flashes.append(event)
+            self.collided(event.point[None, :], np.array([event.i]), np.array([event.j]))
+
+    def landed(self, positions: np.ndarray, ids: np.ndarray) -> None:
+        """Bombs ``ids`` landed at ``positions`` (in event order)."""
+        self._landed.append((positions, ids))
+
+    def collided(self, points: np.ndarray, i: np.ndarray, j: np.ndarray) -> None:
+        """Collisions of bombs ``i`` and ``j`` at contact ``points`` (in event order)."""
+        self._flashes.append((points, i, j))
 
     def tick(self, tick, n_collisions: np.ndarray) -> list[MarkerSpec]:
+        return self.frame(tick.ids, tick.position, n_collisions.take(tick.ids), n_collisions)
+
+    def frame(self, ids: np.ndarray, position: np.ndarray, tick_collisions: np.ndarray,
+              n_collisions: np.ndarray) -> list[MarkerSpec]:
+        """The markers of a tick at which bombs ``ids`` (increasing) are at ``position``, with
+        ``tick_collisions`` collisions each; ``n_collisions`` (by id) shades what landed since the last."""
         out = []
-        order = np.argsort(self._class.take(tick.ids), kind="stable")  # by class; each class's bombs in tick order
-        ids = tick.ids.take(order)
-        classes = self._class.take(ids)
-        points = tick.position.take(order, axis=0)  # take: a fraction of fancy indexing's cost on rows
-        colours = _PALETTE32.take(np.minimum(n_collisions.take(ids), 4), axis=0)
+        order = np.argsort(self._class.take(ids), kind="stable")  # by class; each class's bombs in tick order
+        classes = self._class.take(ids.take(order))
+        points = position.take(order, axis=0)  # take: a fraction of fancy indexing's cost on rows
+        colours = _PALETTE32.take(np.minimum(tick_collisions.take(order), 4), axis=0)
         cuts = (np.flatnonzero(classes[1:] != classes[:-1]) + 1).tolist()
         present = classes[[0] + cuts].tolist() if len(ids) else []
         for c, a, b in zip(present, [0] + cuts, cuts + [len(ids)]):
@@ -94,18 +107,23 @@ class MarkerBook:
         out += [MarkerSpec("bombs", c, action=DELETE) for c in sorted(self._shown - shown)]
         self._shown = shown
         if self._landed:
-            shade = np.minimum([int(n_collisions[e.id]) for e in self._landed], 4)
+            landed = np.concatenate([ids for _, ids in self._landed])
+            shade = np.minimum(n_collisions.take(landed), 4)
             out.append(MarkerSpec("deposits", self._deposit_batches, SPHERE_LIST, scale=0.5, colour=_NEVER_COLLIDED,
-                                  points=np.array([e.position for e in self._landed], dtype=float).reshape(-1, 3),
+                                  points=np.concatenate([p for p, _ in self._landed]).astype(float).reshape(-1, 3),
                                   colours=_PALETTE32[shade]))
             self._deposit_batches += 1
-        sec = int(self.FLASH_LIFETIME_S)
-        lifetime = (sec, int(round((self.FLASH_LIFETIME_S - sec) * 1e9)))
-        d = self.diameter
-        for e in self._flashes:
-            out.append(MarkerSpec("collisions", self._collision_count, SPHERE, scale=2.0 * (d[e.i] + d[e.j]),
-                                  position=tuple(e.point.tolist()), colour=FLASH, lifetime=lifetime))
-            self._collision_count += 1
+        if self._flashes:
+            sec = int(self.FLASH_LIFETIME_S)
+            lifetime = (sec, int(round((self.FLASH_LIFETIME_S - sec) * 1e9)))
+            d = self.diameter
+            points = np.concatenate([p for p, _, _ in self._flashes]).tolist()
+            i, j = (np.concatenate([f[k] for f in self._flashes]) for k in (1, 2))
+            scales = (2.0 * (d.take(i) + d.take(j))).tolist()
+            for point, scale in zip(points, scales):
+                out.append(MarkerSpec("collisions", self._collision_count, SPHERE, scale=scale, position=tuple(point),
+                                      colour=FLASH, lifetime=lifetime))
+                self._collision_count += 1
         self._landed.clear()
         self._flashes.clear()
         return out

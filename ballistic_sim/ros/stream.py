@@ -19,8 +19,10 @@ from ..physics.engine import BurstEvent, CollisionEvent, Engine, EngineConfig
 from ..physics.memory import require_memory
 from ..physics.sampling import sample
 from ..physics.scene import Scene, as_run, scene_yaml
+from ..physics.replay import Replayable
 from ..physics.timeline import StateTick, Timeline
 from . import topics, wire
+from .batched import BatchedItems
 from .markers import MarkerBook
 
 
@@ -38,6 +40,7 @@ class StreamConfig:
     publish_clock: bool = True
     engine: str = "compiled"  # or "python" (the reference engine): the same messages either way
     render_threads: int = 0  # thermal frames render on this many threads (0: one per CPU); the same frames
+    batched: bool = True  # compiled, no camera: replay the run as arrays (ros/batched.py); the same bytes
 
     def __post_init__(self):
         if self.engine not in ENGINES:
@@ -112,16 +115,31 @@ class EruptionStream:
         require_memory(config.scene, "stream")
         self.initial = sample(config.scene, config.seed)
         self.bombs = wire.BombTable(self.initial)
-        self.engine = config.make_engine(self.initial)
-        self.timeline = Timeline(self.engine, config.state_rate)
         self.markers = MarkerBook(self.initial)
         self._marker_every = max(1, round(config.state_rate / config.marker_rate))
+        self.batched = self._batched()
+        if self.batched is not None:  # it reports progress as the engine and timeline would
+            self.engine = self.timeline = self.batched
+        else:
+            self.engine = config.make_engine(self.initial)
+            self.timeline = Timeline(self.engine, config.state_rate)
         self.counts = {"bursts": 0, "collisions": 0, "deposits": 0}
         self.thermal = (_ThermalCamera(config.scene, self.initial, config.seed, self.engine.origin,
                                        config.render_threads)
                         if config.scene.camera is not None else None)
         self._ahead: deque[list] = deque()  # produced, not yet handed out
         self._rendering = 0  # frames among them still rendering
+
+    def _batched(self) -> BatchedItems | None:
+        """The array replay where it applies: the compiled engine without a camera (frames are timed
+        against the items one by one), and a run it takes (``Replayable``: else event by event)."""
+        c = self.config
+        if not (c.batched and c.engine == "compiled" and c.scene.camera is None):
+            return None
+        try:
+            return BatchedItems(self.initial, c, self.bombs, self.markers, self._marker_every)
+        except Replayable:
+            return None
 
     def _frame_due(self) -> bool:
         """A frame at t is due once every item at or before t is out; the last one at the last event."""
@@ -181,6 +199,8 @@ class EruptionStream:
             self._rendering += isinstance(frame[0][2], Future)
             t = frame[0][0]
             return ([(t, topics.CLOCK, wire.clock(t))] if c.publish_clock else []) + frame
+        if self.batched is not None:
+            return self.batched.next()
         item = self.timeline.next()
         if item is None:
             return []

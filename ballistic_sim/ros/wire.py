@@ -43,6 +43,45 @@ def _layout(fmt: str, phase: int) -> struct.Struct:
     return struct.Struct("<" + "".join(out))
 
 
+_NUMPY_CODES = {"?": "?", "B": "u1", "b": "i1", "H": "<u2", "h": "<i2", "I": "<u4", "i": "<i4", "f": "<f4",
+                "Q": "<u8", "q": "<i8", "d": "<f8"}
+
+
+@functools.cache
+def _record_dtype(fmt: str) -> np.dtype:
+    """The numpy record of a little-endian struct format: one field per value ``pack`` takes (``f0``,
+    ``f1``, ...), at the struct's offsets; pad bytes are not fields (zero in a zeroed array)."""
+    names, formats, offsets, offset = [], [], [], 0
+    for count, code in re.findall(r"(\d*)([xs?BbHhIifQqd])", fmt):
+        n = int(count or 1)
+        if code == "x":
+            offset += n
+            continue
+        for _ in range(1 if code == "s" else n):
+            names.append(f"f{len(names)}")
+            formats.append(f"S{n}" if code == "s" else _NUMPY_CODES[code])
+            offsets.append(offset)
+            offset += n if code == "s" else _SIZES[code]
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": struct.calcsize(fmt)})
+
+
+def pack_many(layout: struct.Struct, n: int, *columns) -> list[bytes]:
+    """``[layout.pack(*values) for values in zip(*columns)]`` as one array: each column an array of
+    ``n`` values (or one value for all), or a 2-D array standing for as many consecutive values as it
+    has columns."""
+    dtype = _record_dtype(layout.format)
+    records = np.zeros(n, dtype)
+    names = iter(dtype.names)
+    for column in columns:
+        column = np.asarray(column)
+        for part in (column.T if column.ndim == 2 else (column,)):
+            records[next(names)] = part
+    if next(names, None) is not None:
+        raise ValueError(f"{layout.format}: fewer values than fields")
+    data, size = records.tobytes(), layout.size
+    return [data[i:i + size] for i in range(0, len(data), size)]
+
+
 class CdrWriter:
     """Appends fields to one CDR message; ``bytes()`` returns it with the encapsulation header.
 
@@ -127,6 +166,20 @@ def stamp(t: float) -> tuple[int, int]:
     return int(sec), int(nanosec)
 
 
+def stamps(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``stamp`` of each time (the same arithmetic: floor, round half to even, carry)."""
+    t = np.asarray(t, float)
+    bad = ~((t >= 0.0) & np.isfinite(t))
+    if bad.any():
+        stamp(float(t[bad][0]))  # raises
+    sec = np.floor(t)
+    nanosec = np.rint((t - sec) * 1e9)
+    carry = nanosec >= 1e9
+    sec[carry] += 1.0
+    nanosec[carry] -= 1e9
+    return sec.astype(np.int64), nanosec.astype(np.int64)
+
+
 def _constant(build, phase: int) -> bytes:
     w = CdrWriter(phase)
     build(w)
@@ -177,6 +230,11 @@ def clock(t: float) -> bytes:
     return _TIME.pack(ENCAPSULATION, *stamp(t))
 
 
+def clocks(t: np.ndarray) -> list[bytes]:
+    """``clock`` of each time."""
+    return pack_many(_TIME, len(t), ENCAPSULATION, *stamps(t))
+
+
 def string(text: str) -> bytes:
     """std_msgs/String."""
     return CdrWriter().string(text).bytes()
@@ -196,6 +254,20 @@ def collision(event, frame_id: str) -> bytes:
     return _stamped("2I9d?12d", e.t, frame_id, e.i, e.j, *e.point.tolist(), *e.normal.tolist(), e.normal_speed,
                     e.energy_lost, e.restitution, e.same_burst, *e.velocity_before_i.tolist(),
                     *e.velocity_before_j.tolist(), *e.velocity_i.tolist(), *e.velocity_j.tolist())
+
+
+def _stamped_many(fmt: str, t: np.ndarray, frame_id: str, *columns) -> list[bytes]:
+    layout, frame = _stamped_layout(frame_id, fmt)
+    return pack_many(layout, len(t), ENCAPSULATION, *stamps(t), len(frame), frame, *columns)
+
+
+def collisions(t, pairs, rows, same_burst, frame_id: str) -> list[bytes]:
+    """``collision`` of each of the compiled engine's collision ``rows`` (layout's R_ columns) with
+    its ``pairs`` (i, j), from the arrays."""
+    from ..physics.compiled import layout as L
+
+    return _stamped_many("2I9d?12d", t, frame_id, pairs, rows[:, L.R_POINT:L.R_CR + 1], same_burst,
+                         rows[:, L.R_VBEFORE_I:L.R_V_J + 3])
 
 
 IMPACT_FIELDS = ("burst", "diameter", "mass", "impact_speed", "impact_energy", "distance", "t_eject")
@@ -218,6 +290,18 @@ def deposit(event, initial, n_collisions: int, frame_id: str) -> bytes:
                     *event.velocity.tolist(), *doubles, n_collisions, t_eject)
 
 
+def deposits(t, ids, position, velocity, bombs: "BombTable", n_collisions, frame_id: str) -> list[bytes]:
+    """``deposit`` of each landing (bomb ``ids`` at ``position`` with ``velocity``), from the arrays.
+    Speed and distance per landing with ``impact``'s own functions (np.dot, math.hypot: a vectorised
+    norm may round differently)."""
+    speed = np.array([math.sqrt(float(v.dot(v))) for v in velocity])
+    distance = np.array([math.hypot(x, y) for x, y in position[:, :2].tolist()])
+    mass = bombs.mass.take(ids)
+    return _stamped_many("2I11dId", t, frame_id, ids, bombs.burst.take(ids), position, velocity,
+                         bombs.diameter.take(ids), mass, speed, 0.5 * mass * speed * speed, distance,
+                         n_collisions, bombs.t_eject.take(ids))
+
+
 # -- PointCloud2 ------------------------------------------------------------------------------------
 # float32 like every point cloud RViz and Foxglove draw (exact float64 states are on the event topics).
 CLOUD_FIELDS = (("x", np.float32), ("y", np.float32), ("z", np.float32), ("vx", np.float32),
@@ -236,12 +320,17 @@ assert _CLOUD_BLOCKS.itemsize == CLOUD_DTYPE.itemsize and CLOUD_DTYPE.names[6:10
 def cloud_rows(tick, bombs: BombTable, n_collisions: np.ndarray) -> np.ndarray:
     """The rows of a tick's cloud (all airborne bombs), a block of columns at a time (what
     ``conversions.cloud_rows`` builds field by field)."""
-    ids = tick.ids
+    return cloud_rows_of(tick.ids, tick.position, tick.velocity, bombs, n_collisions.take(tick.ids))
+
+
+def cloud_rows_of(ids, position, velocity, bombs: BombTable, n_collisions) -> np.ndarray:
+    """Cloud rows of bombs ``ids`` (each row its own bomb's ``n_collisions``): one tick's, or many ticks'
+    rows together."""
     rows = np.empty(len(ids), _CLOUD_BLOCKS)
-    rows["position"] = tick.position
-    rows["velocity"] = tick.velocity
+    rows["position"] = position
+    rows["velocity"] = velocity
     rows["constants"] = bombs.cloud_constants.take(ids)
-    rows["collisions"] = n_collisions.take(ids)
+    rows["collisions"] = n_collisions
     return rows.view(CLOUD_DTYPE)
 
 
