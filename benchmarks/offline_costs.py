@@ -1,9 +1,10 @@
 """Where the CPU time of an offline recording (`simulate --mcap`) goes, phase by phase, in one process.
 
 Each phase runs on its own, so the differences are the costs: the compiled run (``SteppedRun``'s
-whole-eruption run), replaying it as the timeline of events and state ticks (``Timeline`` over
-``SteppedRun``: the trajectory anchors, ``airborne_state`` per tick), encoding every message
-(``EruptionStream``: wire's CDR bytes, the marker book), the MCAP writer without compression (the
+whole-eruption run), replaying it as the timeline of events and state ticks, per event (``Timeline``
+over ``SteppedRun``: the trajectory anchors, ``airborne_state`` per tick) and as arrays
+(``physics.replay.ArrayReplay``, what the stream uses), encoding every message (``EruptionStream``:
+wire's CDR bytes, the marker book; batched, and per event as before), the MCAP writer without compression (the
 mcap library's per-message records, CRCs), and each chunk compression (zstd at the level mcap's Writer
 uses, 3, and at others; lz4) over the recording's own chunks. CPU seconds (``process_time``; the
 least disturbed measure on a shared machine), the minimum of ``--repeat`` runs. Last, the recording
@@ -17,6 +18,7 @@ critical path when a core is free for the writer), medians.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import io
 import json
 import os
@@ -89,6 +91,9 @@ def main() -> None:
 
     from ballistic_sim.physics.sampling import sample
     from ballistic_sim.physics.scene import apply_overrides, load_scene
+    from ballistic_sim.physics.compiled.engine import CompiledEngine
+    from ballistic_sim.physics.engine import EngineConfig
+    from ballistic_sim.physics.replay import ArrayReplay
     from ballistic_sim.physics.timeline import Timeline
     from ballistic_sim.recording.offline import record_offline
     from ballistic_sim.ros.conversions import to_ns
@@ -106,7 +111,15 @@ def main() -> None:
         while timeline.next() is not None:
             pass
 
+    def array_replay():
+        engine_config = EngineConfig.from_scene(scene)
+        engine = CompiledEngine(initial, engine_config, "auto")
+        for _ in ArrayReplay(engine, engine_config.flight_for(initial), config.state_rate).chunks():
+            pass
+
+    per_event = dataclasses.replace(config, batched=False)
     messages = list(EruptionStream(config).messages())
+    assert messages == list(EruptionStream(per_event).messages()), "the two paths' messages differ"
     channels = dict.fromkeys(topic.name for _, topic, _ in messages)
 
     def write(compression) -> io.BytesIO:
@@ -126,8 +139,10 @@ def main() -> None:
                "load_average_at_start": os.getloadavg(), "cpu_s": {}, "compressed_mb": {}}
     r = results["cpu_s"]
     r["compiled run"] = cpu(lambda: config.make_engine(initial), args.repeat)
-    r["compiled run + timeline replay"] = cpu(replay, args.repeat)
+    r["compiled run + timeline replay, per event"] = cpu(replay, args.repeat)
+    r["compiled run + array replay"] = cpu(array_replay, args.repeat)
     r["stream (replay + encoding)"] = cpu(lambda: [None for _ in EruptionStream(config).messages()], args.repeat)
+    r["stream, per event"] = cpu(lambda: [None for _ in EruptionStream(per_event).messages()], args.repeat)
     r["mcap writer, no compression"] = cpu(lambda: write(CompressionType.NONE), args.repeat)
     compressors = {f"zstd level {k}": zstandard.ZstdCompressor(level=k).compress for k in (-1, 1, 3)}
     compressors["lz4"] = lz4.frame.compress

@@ -235,3 +235,23 @@ def test_a_whole_eruption_is_its_reference_message_for_message():
     assert kinds >= {("bombs", markers.ADD), ("bombs", markers.DELETE), ("deposits", markers.ADD),
                      ("collisions", markers.ADD)}
     check(wire.marker_array(1.0, "vent", markers.delete_all()), conv.delete_all(1.0, "vent"))
+
+
+@HYPOTHESIS
+@given(frame_id=frame_ids, ns=st.text(TEXT, min_size=1, max_size=9), lead=st.integers(0, 3),
+       flashes=st.integers(wire.LONE_RUN, 3 * wire.LONE_RUN), t=times)
+def test_a_run_of_lone_markers_packs_as_each_marker_in_turn(frame_id, ns, lead, flashes, t):
+    """Collision flashes packed as arrays (``wire._lone_run``) are the bytes of one ``_marker`` each, at
+    every phase the run can start at (after sphere lists of any length)."""
+    rng = np.random.default_rng(flashes + lead)
+    specs = [markers.MarkerSpec("bombs", c, markers.SPHERE_LIST, scale=0.3, points=rng.normal(size=(c + 1, 3)),
+                                colours=np.ones((c + 1, 4), np.float32)) for c in range(lead)]
+    specs += [markers.MarkerSpec(ns, 7 + i, markers.SPHERE, scale=float(rng.random()),
+                                 position=tuple(rng.normal(size=3).tolist()), colour=markers.FLASH, lifetime=(0, 3))
+              for i in range(flashes)]
+    specs.append(markers.MarkerSpec("bombs", 3, action=markers.DELETE))
+    one_by_one = wire.CdrWriter().put("I", len(specs))
+    for m in specs:
+        wire._marker(one_by_one, wire.stamp(t), frame_id, m)
+    assert wire.marker_array(t, frame_id, specs) == one_by_one.bytes()
+    check(wire.marker_array(t, frame_id, specs), conv.marker_array(t, frame_id, specs))

@@ -48,9 +48,10 @@ _NUMPY_CODES = {"?": "?", "B": "u1", "b": "i1", "H": "<u2", "h": "<i2", "I": "<u
 
 
 @functools.cache
-def _record_dtype(fmt: str) -> np.dtype:
+def _record_dtype(fmt: str, pad: int = 0) -> np.dtype:
     """The numpy record of a little-endian struct format: one field per value ``pack`` takes (``f0``,
-    ``f1``, ...), at the struct's offsets; pad bytes are not fields (zero in a zeroed array)."""
+    ``f1``, ...), at the struct's offsets; pad bytes (and ``pad`` more at the end) are not fields (zero
+    in a zeroed array)."""
     names, formats, offsets, offset = [], [], [], 0
     for count, code in re.findall(r"(\d*)([xs?BbHhIifQqd])", fmt):
         n = int(count or 1)
@@ -62,14 +63,14 @@ def _record_dtype(fmt: str) -> np.dtype:
             formats.append(f"S{n}" if code == "s" else _NUMPY_CODES[code])
             offsets.append(offset)
             offset += n if code == "s" else _SIZES[code]
-    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": struct.calcsize(fmt)})
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": struct.calcsize(fmt) + pad})
 
 
-def pack_many(layout: struct.Struct, n: int, *columns) -> list[bytes]:
-    """``[layout.pack(*values) for values in zip(*columns)]`` as one array: each column an array of
-    ``n`` values (or one value for all), or a 2-D array standing for as many consecutive values as it
-    has columns."""
-    dtype = _record_dtype(layout.format)
+def pack_many(layout: struct.Struct, n: int, *columns, pad: int = 0) -> list[bytes]:
+    """``[layout.pack(*values) + bytes(pad) for values in zip(*columns)]`` as one array: each column an
+    array of ``n`` values (or one value for all), or a 2-D array standing for as many consecutive
+    values as it has columns."""
+    dtype = _record_dtype(layout.format, pad)
     records = np.zeros(n, dtype)
     names = iter(dtype.names)
     for column in columns:
@@ -78,7 +79,7 @@ def pack_many(layout: struct.Struct, n: int, *columns) -> list[bytes]:
             records[next(names)] = part
     if next(names, None) is not None:
         raise ValueError(f"{layout.format}: fewer values than fields")
-    data, size = records.tobytes(), layout.size
+    data, size = records.tobytes(), dtype.itemsize
     return [data[i:i + size] for i in range(0, len(data), size)]
 
 
@@ -448,10 +449,58 @@ _NO_POINTS = np.zeros((0, 3))
 _NO_COLOURS = np.zeros((0, 4), np.float32)
 
 
+def _lone_run(w: CdrWriter, t: tuple[int, int], frame_id: str, run: list) -> None:
+    """Consecutive lone Markers that differ only in id, position and scale (a tick's collision flashes),
+    packed as arrays, one per phase at which they start (a Marker starts at phase 0 or 4); the bytes
+    of ``_marker`` for each in turn."""
+    m = run[0]
+    w.align(4)
+    layouts, following = {}, {}
+    for phase in (0, 4):
+        layout, frame, ns, tail = _marker_layout(frame_id, m.ns, phase, True)
+        pad = -(phase + layout.size) % 4  # the next Marker's alignment
+        layouts[phase] = layout, pad
+        following[phase] = (phase + layout.size + pad) % 8
+    phases, phase = [], w.phase
+    for _ in run:
+        phases.append(phase)
+        phase = following[phase]
+    phases = np.array(phases)
+    ids = np.array([r.id for r in run])
+    position = np.array([r.position for r in run], float).reshape(-1, 3)
+    scale = np.array([r.scale for r in run], float)
+    parts = np.empty(len(run), object)
+    for phase, (layout, pad) in layouts.items():
+        at = np.flatnonzero(phases == phase)
+        if len(at):
+            s = scale[at]
+            parts[at] = pack_many(layout, len(at), *t, len(frame), frame, len(ns), ns, ids[at], m.type, m.action,
+                                  position[at], 0.0, 0.0, 0.0, 1.0, s, s, s, *m.colour, *m.lifetime, False, 0, 0,
+                                  tail, pad=pad)
+    w.raw(b"".join(parts.tolist()), int(phases[0]))
+
+
+LONE_RUN = 8  # from this many lone Markers in a row, one array pack (``_lone_run``)
+
+
 def marker_array(t: float, frame_id: str, markers) -> bytes:
     """visualization_msgs/MarkerArray of ``markers.MarkerSpec``s, all stamped ``t``."""
     sec_ns = stamp(t)
     w = CdrWriter().put("I", len(markers))
-    for m in markers:
-        _marker(w, sec_ns, frame_id, m)
+    k, n = 0, len(markers)
+    while k < n:
+        m = markers[k]
+        end = k + 1
+        if m.points is None and m.colours is None:
+            key = (m.ns, m.type, m.action, m.colour, m.lifetime)
+            while end < n and markers[end].points is None and markers[end].colours is None and \
+                    (markers[end].ns, markers[end].type, markers[end].action, markers[end].colour,
+                     markers[end].lifetime) == key:
+                end += 1
+        if end - k >= LONE_RUN:
+            _lone_run(w, sec_ns, frame_id, markers[k:end])
+        else:
+            for m in markers[k:end]:
+                _marker(w, sec_ns, frame_id, m)
+        k = end
     return w.bytes()
