@@ -66,6 +66,10 @@ class MarkerBook:
         step = 1.0 / self.CLASSES_PER_OCTAVE
         self._class = np.floor(np.log2(initial.diameter) / step).astype(np.int64)
         self._class_diameter = {int(c): float(2.0 ** ((c + 0.5) * step)) for c in np.unique(self._class)}
+        # each bomb's class as its rank among the classes, in 16 bits: numpy's stable sort of such small
+        # integers is a radix sort
+        classes, rank = np.unique(self._class, return_inverse=True)
+        self._rank, self._classes = rank.astype(np.int16), classes
         self._shown: set[int] = set()
         self._landed: list[tuple[np.ndarray, np.ndarray]] = []  # (positions, ids) landed since the last tick
         self._flashes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (points, i, j) since the last tick
@@ -94,8 +98,9 @@ class MarkerBook:
         """The markers of a tick at which bombs ``ids`` (increasing) are at ``position``, with
         ``tick_collisions`` collisions each; ``n_collisions`` (by id) shades what landed since the last."""
         out = []
-        order = np.argsort(self._class.take(ids), kind="stable")  # by class; each class's bombs in tick order
-        classes = self._class.take(ids.take(order))
+        rank = self._rank.take(ids)
+        order = np.argsort(rank, kind="stable")  # by class; each class's bombs in tick order
+        classes = self._classes.take(rank.take(order))
         points = position.take(order, axis=0)  # take: a fraction of fancy indexing's cost on rows
         colours = _PALETTE32.take(np.minimum(tick_collisions.take(order), 4), axis=0)
         cuts = (np.flatnonzero(classes[1:] != classes[:-1]) + 1).tolist()
