@@ -139,11 +139,11 @@ class ArrayReplay:
     def done(self) -> bool:
         return self._next_tick == self.n_ticks
 
-    def chunks(self, max_rows: int = 1 << 18) -> Iterator[Chunk]:
+    def chunks(self, max_rows: int = 1 << 16) -> Iterator[Chunk]:
         while not self.done:
             yield self.chunk(max_rows)
 
-    def chunk(self, max_rows: int = 1 << 18) -> Chunk:
+    def chunk(self, max_rows: int = 1 << 16) -> Chunk:
         """The next ticks (as many as keep the rows near ``max_rows``, at least one) and the events
         before each of them."""
         k0 = self._next_tick

@@ -24,7 +24,7 @@ class BatchedItems:
     ``last_time``, ``airborne_state``) as ``SteppedRun`` and ``Timeline`` give it."""
 
     def __init__(self, initial, config, bombs: wire.BombTable, markers, marker_every: int,
-                 max_rows: int = 1 << 18):
+                 max_rows: int = 1 << 16):
         engine_config = EngineConfig.from_scene(config.scene, config.collisions)
         self.compiled = CompiledEngine(initial, engine_config, "auto")
         self.compiled.run()
