@@ -440,13 +440,39 @@ def _marker(w: CdrWriter, t: tuple[int, int], frame_id: str, m) -> None:
         w.raw(layout.pack(*fixed, 0, 0, tail), phase)
         return
     points = m.points if m.points is not None else _NO_POINTS
+    colours = m.colours if m.colours is not None else _NO_COLOURS
+    if len(points) and len(colours) and points.dtype == _F8 and colours.dtype == _F4:
+        # a sphere list: every padding is known from the phase, so the parts go in as they are
+        pad, count, tail = _list_parts(frame_id, m.ns, phase)
+        parts = (layout.pack(*fixed, len(points)), pad, _bytes_of(points), count.pack(len(colours)),
+                 _bytes_of(colours), tail)
+        w._parts.extend(parts)
+        w._offset += sum(map(len, parts))
+        return
     w.raw(layout.pack(*fixed, len(points)), phase)
-    w.array(points, count=False).array(m.colours if m.colours is not None else _NO_COLOURS)
+    w.array(points, count=False).array(colours)
     w.raw(_marker_tail_at(w.phase), w.phase)
 
 
 _NO_POINTS = np.zeros((0, 3))
 _NO_COLOURS = np.zeros((0, 4), np.float32)
+_F8, _F4 = np.dtype("<f8"), np.dtype("<f4")
+
+
+def _bytes_of(values: np.ndarray) -> memoryview:
+    return memoryview(np.ascontiguousarray(values)).cast("B")
+
+
+@functools.cache
+def _list_parts(frame_id: str, ns: str, phase: int) -> tuple[bytes, struct.Struct, bytes]:
+    """What a Marker with points and colours (both non-empty; float64 and float32) has between its
+    parts, when it starts at ``phase``: the padding before the points, the colours' count (with its
+    alignment), the constant tail; points (24 bytes each) and colours (16) leave the phase as it is."""
+    head = _marker_layout(frame_id, ns, phase, False)[0]
+    at = phase + head.size
+    pad = -at % 8
+    count = _layout("I", (at + pad) % 8)
+    return bytes(pad), count, _marker_tail_at((at + pad + count.size) % 8)
 
 
 def _lone_run(w: CdrWriter, t: tuple[int, int], frame_id: str, run: list) -> None:
