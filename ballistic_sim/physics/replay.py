@@ -43,7 +43,7 @@ class Chunk(NamedTuple):
     n_collisions: np.ndarray  # (R,) int64: each bomb's collisions before the tick
 
 
-class Replayable(Exception):
+class NotReplayable(Exception):
     """Raised for runs this replay does not take (the stream then steps the run event by event)."""
 
 
@@ -59,7 +59,7 @@ class ArrayReplay:
         kind, ref = r.log_kind.astype(np.int64), r.log_ref.astype(np.int64)
         n_events = len(kind)
         if n_events == 0:
-            raise Replayable("no events")
+            raise NotReplayable("no events")
         # each event's time on the engine clock and absolute, as CompiledEngine._times gives them
         t_local, t = np.empty(n_events), np.empty(n_events)
         b, d, c = kind == L.BURST, kind == L.DEPOSIT, kind == L.COLLISION
@@ -68,7 +68,7 @@ class ArrayReplay:
         t_local[d], t[d] = r.landing[ref[d], L.L_T_LOCAL], r.landing[ref[d], L.L_T]
         t_local[c], t[c] = r.collision_rows[ref[c], L.R_T_LOCAL], r.collision_rows[ref[c], L.R_T]
         if np.any(np.diff(t) < 0):  # the Timeline's order rule assumes a time-ordered log
-            raise Replayable("event times are not in order")
+            raise NotReplayable("event times are not in order")
         self.kind, self.ref, self.t_events, self.t_local_events = kind, ref, t, t_local
         self._ticks(t, t_local)
         self._pieces(engine, kind, ref, b, c, d, t_local)

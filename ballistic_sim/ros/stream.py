@@ -19,7 +19,7 @@ from ..physics.engine import BurstEvent, CollisionEvent, Engine, EngineConfig
 from ..physics.memory import require_memory
 from ..physics.sampling import sample
 from ..physics.scene import Scene, as_run, scene_yaml
-from ..physics.replay import Replayable
+from ..physics.replay import NotReplayable
 from ..physics.timeline import StateTick, Timeline
 from . import topics, wire
 from .batched import BatchedItems
@@ -132,13 +132,13 @@ class EruptionStream:
 
     def _batched(self) -> BatchedItems | None:
         """The array replay where it applies: the compiled engine without a camera (frames are timed
-        against the items one by one), and a run it takes (``Replayable``: else event by event)."""
+        against the items one by one), and a run it takes (``NotReplayable``: else event by event)."""
         c = self.config
         if not (c.batched and c.engine == "compiled" and c.scene.camera is None):
             return None
         try:
             return BatchedItems(self.initial, c, self.bombs, self.markers, self._marker_every)
-        except Replayable:
+        except NotReplayable:
             return None
 
     def _frame_due(self) -> bool:
