@@ -122,3 +122,17 @@ def test_batched_stamps_and_records_are_the_scalar_ones():
     assert got == [layout.pack(*v) for v in values]
     with pytest.raises(ValueError, match="finite"):
         wire.stamps(np.array([1.0, -1.0]))
+
+
+@pytest.mark.parametrize("extra", [[], ["air={}", "air.wind.speed=8"]], ids=["vacuum", "air"])
+def test_thermal_frames_from_the_array_replay_are_the_per_event_ones(extra):
+    """A camera takes each frame's state from the replay after the events handed out so far, as from
+    the stepped engine: the same frames, interleaved at the same places."""
+    scene = load_scene(resolve_scene_path("stromboli_thermal"), ["bursts.last_burst_time=0.5", *extra])
+    config = StreamConfig(scene=scene, seed=3, state_rate=10.0, marker_rate=5.0)
+    batched, per_event = EruptionStream(config), EruptionStream(dataclasses.replace(config, batched=False))
+    assert batched.batched is not None
+    a, b = list(batched.messages()), list(per_event.messages())
+    assert [(t, topic.name) for t, topic, _ in a] == [(t, topic.name) for t, topic, _ in b]
+    assert all(x == y for (_, _, x), (_, _, y) in zip(a, b))
+    assert sum(topic.name == "/thermal/image_raw" for _, topic, _ in a) > 10

@@ -40,7 +40,7 @@ class StreamConfig:
     publish_clock: bool = True
     engine: str = "compiled"  # or "python" (the reference engine): the same messages either way
     render_threads: int = 0  # thermal frames render on this many threads (0: one per CPU); the same frames
-    batched: bool = True  # compiled, no camera: replay the run as arrays (ros/batched.py); the same bytes
+    batched: bool = True  # compiled: replay the run as arrays (ros/batched.py); the same bytes
 
     def __post_init__(self):
         if self.engine not in ENGINES:
@@ -131,10 +131,11 @@ class EruptionStream:
         self._rendering = 0  # frames among them still rendering
 
     def _batched(self) -> BatchedItems | None:
-        """The array replay where it applies: the compiled engine without a camera (frames are timed
-        against the items one by one), and a run it takes (``NotReplayable``: else event by event)."""
+        """The array replay where it applies: the compiled engine, and a run it takes (else, and for
+        ``batched=False``, event by event). A camera's frames take the state from it as from the engine:
+        after the events handed out so far."""
         c = self.config
-        if not (c.batched and c.engine == "compiled" and c.scene.camera is None):
+        if not (c.batched and c.engine == "compiled"):
             return None
         try:
             return BatchedItems(self.initial, c, self.bombs, self.markers, self._marker_every)
