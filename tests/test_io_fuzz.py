@@ -615,7 +615,9 @@ def test_interrupted_run_leaves_previous_outputs_and_no_temporary(sig, tmp_path)
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "summary.json").write_bytes(PREVIOUS)
     before = snapshot(tmp_path)
-    proc = subprocess.Popen([CLI, "simulate", "--mcap", str(tmp_path / "e.mcap"), "--out", str(tmp_path / "run")],
+    # 2e4 bombs: the recording takes seconds, so the signal comes while it writes (Table 2's takes ~0.5 s)
+    proc = subprocess.Popen([CLI, "simulate", "--mcap", str(tmp_path / "e.mcap"), "--out", str(tmp_path / "run"),
+                             "--set", "bursts.particles_per_burst.mean=200"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob(".e.mcap.*.tmp")) and time.monotonic() < deadline:
