@@ -4,7 +4,8 @@ Streaming sinks (the ROS node, recorders) want both: every event at its exact ti
 all airborne bombs on a fixed sim-time grid. Merging them here keeps the rule in one place: a
 snapshot at time t shows the state after every event at or before t. Ticks fall on the grid
 origin + k / rate; one last tick at the time of the final event closes the stream (nothing airborne),
-so sinks that draw state see every bomb land.
+so sinks that draw state see every bomb land. ``replay.ArrayReplay`` gives a compiled run's same items
+as numpy chunks (what the stream uses).
 """
 from __future__ import annotations
 

@@ -2,7 +2,8 @@
 
 The eruption node paces this sequence against the wall clock and publishes the bytes; the offline
 recorder writes them straight into MCAP. Both therefore emit the same bytes with the same stamps. The
-messages are encoded from numpy arrays by ``wire`` (no ROS message objects).
+messages are encoded from numpy arrays by ``wire`` (no ROS message objects); a compiled run is replayed
+as arrays, a chunk of ticks at a time (``batched``), the reference engine event by event.
 """
 from __future__ import annotations
 
