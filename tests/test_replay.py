@@ -136,3 +136,15 @@ def test_thermal_frames_from_the_array_replay_are_the_per_event_ones(extra):
     assert [(t, topic.name) for t, topic, _ in a] == [(t, topic.name) for t, topic, _ in b]
     assert all(x == y for (_, _, x), (_, _, y) in zip(a, b))
     assert sum(topic.name == "/thermal/image_raw" for _, topic, _ in a) > 10
+
+
+@pytest.mark.parametrize("options", [dict(publish_clock=False, frame_id="a_frame"), dict(collisions=False),
+                                     dict(state_rate=3.0, marker_rate=50.0), dict(state_rate=200.0)],
+                         ids=["no clock, frame id", "no collisions", "slow ticks", "fast ticks"])
+def test_the_batched_stream_follows_every_stream_option(options):
+    scene = scene_of("vacuum")
+    config = StreamConfig(scene=scene, seed=scene.seed, **options)
+    batched, per_event = EruptionStream(config), EruptionStream(dataclasses.replace(config, batched=False))
+    assert batched.batched is not None
+    assert list(batched.messages()) == list(per_event.messages())
+    assert batched.counts == per_event.counts
