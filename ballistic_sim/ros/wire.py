@@ -43,6 +43,46 @@ def _layout(fmt: str, phase: int) -> struct.Struct:
     return struct.Struct("<" + "".join(out))
 
 
+_NUMPY_CODES = {"?": "?", "B": "u1", "b": "i1", "H": "<u2", "h": "<i2", "I": "<u4", "i": "<i4", "f": "<f4",
+                "Q": "<u8", "q": "<i8", "d": "<f8"}
+
+
+@functools.cache
+def _record_dtype(fmt: str, pad: int = 0) -> np.dtype:
+    """The numpy record of a little-endian struct format: one field per value ``pack`` takes (``f0``,
+    ``f1``, ...), at the struct's offsets; pad bytes (and ``pad`` more at the end) are not fields (zero
+    in a zeroed array)."""
+    names, formats, offsets, offset = [], [], [], 0
+    for count, code in re.findall(r"(\d*)([xs?BbHhIifQqd])", fmt):
+        n = int(count or 1)
+        if code == "x":
+            offset += n
+            continue
+        for _ in range(1 if code == "s" else n):
+            names.append(f"f{len(names)}")
+            formats.append(f"S{n}" if code == "s" else _NUMPY_CODES[code])
+            offsets.append(offset)
+            offset += n if code == "s" else _SIZES[code]
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": struct.calcsize(fmt) + pad})
+
+
+def pack_many(layout: struct.Struct, n: int, *columns, pad: int = 0) -> list[bytes]:
+    """``[layout.pack(*values) + bytes(pad) for values in zip(*columns)]`` as one array: each column an
+    array of ``n`` values (or one value for all), or a 2-D array standing for as many consecutive
+    values as it has columns."""
+    dtype = _record_dtype(layout.format, pad)
+    records = np.zeros(n, dtype)
+    names = iter(dtype.names)
+    for column in columns:
+        column = np.asarray(column)
+        for part in (column.T if column.ndim == 2 else (column,)):
+            records[next(names)] = part
+    if next(names, None) is not None:
+        raise ValueError(f"{layout.format}: fewer values than fields")
+    data, size = records.tobytes(), dtype.itemsize
+    return [data[i:i + size] for i in range(0, len(data), size)]
+
+
 class CdrWriter:
     """Appends fields to one CDR message; ``bytes()`` returns it with the encapsulation header.
 
@@ -127,6 +167,20 @@ def stamp(t: float) -> tuple[int, int]:
     return int(sec), int(nanosec)
 
 
+def stamps(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``stamp`` of each time (the same arithmetic: floor, round half to even, carry)."""
+    t = np.asarray(t, float)
+    bad = ~((t >= 0.0) & np.isfinite(t))
+    if bad.any():
+        stamp(float(t[bad][0]))  # raises
+    sec = np.floor(t)
+    nanosec = np.rint((t - sec) * 1e9)
+    carry = nanosec >= 1e9
+    sec[carry] += 1.0
+    nanosec[carry] -= 1e9
+    return sec.astype(np.int64), nanosec.astype(np.int64)
+
+
 def _constant(build, phase: int) -> bytes:
     w = CdrWriter(phase)
     build(w)
@@ -177,6 +231,11 @@ def clock(t: float) -> bytes:
     return _TIME.pack(ENCAPSULATION, *stamp(t))
 
 
+def clocks(t: np.ndarray) -> list[bytes]:
+    """``clock`` of each time."""
+    return pack_many(_TIME, len(t), ENCAPSULATION, *stamps(t))
+
+
 def string(text: str) -> bytes:
     """std_msgs/String."""
     return CdrWriter().string(text).bytes()
@@ -196,6 +255,20 @@ def collision(event, frame_id: str) -> bytes:
     return _stamped("2I9d?12d", e.t, frame_id, e.i, e.j, *e.point.tolist(), *e.normal.tolist(), e.normal_speed,
                     e.energy_lost, e.restitution, e.same_burst, *e.velocity_before_i.tolist(),
                     *e.velocity_before_j.tolist(), *e.velocity_i.tolist(), *e.velocity_j.tolist())
+
+
+def _stamped_many(fmt: str, t: np.ndarray, frame_id: str, *columns) -> list[bytes]:
+    layout, frame = _stamped_layout(frame_id, fmt)
+    return pack_many(layout, len(t), ENCAPSULATION, *stamps(t), len(frame), frame, *columns)
+
+
+def collisions(t, pairs, rows, same_burst, frame_id: str) -> list[bytes]:
+    """``collision`` of each of the compiled engine's collision ``rows`` (layout's R_ columns) with
+    its ``pairs`` (i, j), from the arrays."""
+    from ..physics.compiled import layout as L
+
+    return _stamped_many("2I9d?12d", t, frame_id, pairs, rows[:, L.R_POINT:L.R_CR + 1], same_burst,
+                         rows[:, L.R_VBEFORE_I:L.R_V_J + 3])
 
 
 IMPACT_FIELDS = ("burst", "diameter", "mass", "impact_speed", "impact_energy", "distance", "t_eject")
@@ -218,6 +291,18 @@ def deposit(event, initial, n_collisions: int, frame_id: str) -> bytes:
                     *event.velocity.tolist(), *doubles, n_collisions, t_eject)
 
 
+def deposits(t, ids, position, velocity, bombs: "BombTable", n_collisions, frame_id: str) -> list[bytes]:
+    """``deposit`` of each landing (bomb ``ids`` at ``position`` with ``velocity``), from the arrays.
+    Speed and distance per landing with ``impact``'s own functions (np.dot, math.hypot: a vectorised
+    norm may round differently)."""
+    speed = np.array([math.sqrt(float(v.dot(v))) for v in velocity])
+    distance = np.array([math.hypot(x, y) for x, y in position[:, :2].tolist()])
+    mass = bombs.mass.take(ids)
+    return _stamped_many("2I11dId", t, frame_id, ids, bombs.burst.take(ids), position, velocity,
+                         bombs.diameter.take(ids), mass, speed, 0.5 * mass * speed * speed, distance,
+                         n_collisions, bombs.t_eject.take(ids))
+
+
 # -- PointCloud2 ------------------------------------------------------------------------------------
 # float32 like every point cloud RViz and Foxglove draw (exact float64 states are on the event topics).
 CLOUD_FIELDS = (("x", np.float32), ("y", np.float32), ("z", np.float32), ("vx", np.float32),
@@ -236,12 +321,17 @@ assert _CLOUD_BLOCKS.itemsize == CLOUD_DTYPE.itemsize and CLOUD_DTYPE.names[6:10
 def cloud_rows(tick, bombs: BombTable, n_collisions: np.ndarray) -> np.ndarray:
     """The rows of a tick's cloud (all airborne bombs), a block of columns at a time (what
     ``conversions.cloud_rows`` builds field by field)."""
-    ids = tick.ids
+    return cloud_rows_of(tick.ids, tick.position, tick.velocity, bombs, n_collisions.take(tick.ids))
+
+
+def cloud_rows_of(ids, position, velocity, bombs: BombTable, n_collisions) -> np.ndarray:
+    """Cloud rows of bombs ``ids`` (each row its own bomb's ``n_collisions``): one tick's, or many ticks'
+    rows together."""
     rows = np.empty(len(ids), _CLOUD_BLOCKS)
-    rows["position"] = tick.position
-    rows["velocity"] = tick.velocity
+    rows["position"] = position
+    rows["velocity"] = velocity
     rows["constants"] = bombs.cloud_constants.take(ids)
-    rows["collisions"] = n_collisions.take(ids)
+    rows["collisions"] = n_collisions
     return rows.view(CLOUD_DTYPE)
 
 
@@ -350,19 +440,93 @@ def _marker(w: CdrWriter, t: tuple[int, int], frame_id: str, m) -> None:
         w.raw(layout.pack(*fixed, 0, 0, tail), phase)
         return
     points = m.points if m.points is not None else _NO_POINTS
+    colours = m.colours if m.colours is not None else _NO_COLOURS
+    if len(points) and len(colours) and points.dtype == _F8 and colours.dtype == _F4:
+        # a sphere list: every padding is known from the phase, so the parts go in as they are
+        pad, count, tail = _list_parts(frame_id, m.ns, phase)
+        parts = (layout.pack(*fixed, len(points)), pad, _bytes_of(points), count.pack(len(colours)),
+                 _bytes_of(colours), tail)
+        w._parts.extend(parts)
+        w._offset += sum(map(len, parts))
+        return
     w.raw(layout.pack(*fixed, len(points)), phase)
-    w.array(points, count=False).array(m.colours if m.colours is not None else _NO_COLOURS)
+    w.array(points, count=False).array(colours)
     w.raw(_marker_tail_at(w.phase), w.phase)
 
 
 _NO_POINTS = np.zeros((0, 3))
 _NO_COLOURS = np.zeros((0, 4), np.float32)
+_F8, _F4 = np.dtype("<f8"), np.dtype("<f4")
+
+
+def _bytes_of(values: np.ndarray) -> memoryview:
+    return memoryview(np.ascontiguousarray(values)).cast("B")
+
+
+@functools.cache
+def _list_parts(frame_id: str, ns: str, phase: int) -> tuple[bytes, struct.Struct, bytes]:
+    """What a Marker with points and colours (both non-empty; float64 and float32) has between its
+    parts, when it starts at ``phase``: the padding before the points, the colours' count (with its
+    alignment), the constant tail; points (24 bytes each) and colours (16) leave the phase as it is."""
+    head = _marker_layout(frame_id, ns, phase, False)[0]
+    at = phase + head.size
+    pad = -at % 8
+    count = _layout("I", (at + pad) % 8)
+    return bytes(pad), count, _marker_tail_at((at + pad + count.size) % 8)
+
+
+def _lone_run(w: CdrWriter, t: tuple[int, int], frame_id: str, run: list) -> None:
+    """Consecutive lone Markers that differ only in id, position and scale (a tick's collision flashes),
+    packed as arrays, one per phase at which they start (a Marker starts at phase 0 or 4); the bytes
+    of ``_marker`` for each in turn."""
+    m = run[0]
+    w.align(4)
+    layouts, following = {}, {}
+    for phase in (0, 4):
+        layout, frame, ns, tail = _marker_layout(frame_id, m.ns, phase, True)
+        pad = -(phase + layout.size) % 4  # the next Marker's alignment
+        layouts[phase] = layout, pad
+        following[phase] = (phase + layout.size + pad) % 8
+    phases, phase = [], w.phase
+    for _ in run:
+        phases.append(phase)
+        phase = following[phase]
+    phases = np.array(phases)
+    ids = np.array([r.id for r in run])
+    position = np.array([r.position for r in run], float).reshape(-1, 3)
+    scale = np.array([r.scale for r in run], float)
+    parts = np.empty(len(run), object)
+    for phase, (layout, pad) in layouts.items():
+        at = np.flatnonzero(phases == phase)
+        if len(at):
+            s = scale[at]
+            parts[at] = pack_many(layout, len(at), *t, len(frame), frame, len(ns), ns, ids[at], m.type, m.action,
+                                  position[at], 0.0, 0.0, 0.0, 1.0, s, s, s, *m.colour, *m.lifetime, False, 0, 0,
+                                  tail, pad=pad)
+    w.raw(b"".join(parts.tolist()), int(phases[0]))
+
+
+LONE_RUN = 8  # from this many lone Markers in a row, one array pack (``_lone_run``)
 
 
 def marker_array(t: float, frame_id: str, markers) -> bytes:
     """visualization_msgs/MarkerArray of ``markers.MarkerSpec``s, all stamped ``t``."""
     sec_ns = stamp(t)
     w = CdrWriter().put("I", len(markers))
-    for m in markers:
-        _marker(w, sec_ns, frame_id, m)
+    k, n = 0, len(markers)
+    while k < n:
+        m = markers[k]
+        end = k + 1
+        if m.points is None and m.colours is None:
+            key = (m.ns, m.type, m.action, m.colour, m.lifetime)
+            while end < n and markers[end].points is None and markers[end].colours is None and \
+                    (markers[end].ns, markers[end].type, markers[end].action, markers[end].colour,
+                     markers[end].lifetime) == key:
+                end += 1
+        if end - k >= LONE_RUN:
+            _lone_run(w, sec_ns, frame_id, markers[k:end])
+        else:
+            for m in markers[k:end]:
+                _marker(w, sec_ns, frame_id, m)
+        k = end
     return w.bytes()
