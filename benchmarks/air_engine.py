@@ -9,6 +9,8 @@ run: ~1 minute).
 
     .venv/bin/python benchmarks/air_engine.py [--repeat 5] [--python]   # benchmarks/results/air_engine.{json,md}
     .venv/bin/python benchmarks/air_engine.py --quick                   # 1 s of bursts, to benchmarks/results/quick/
+    .venv/bin/python benchmarks/air_engine.py --set bursts.particles_per_burst.mean=200 --repeat 1 \
+        --out benchmarks/results/air_2e4                                # 2e4 bombs
 """
 from __future__ import annotations
 
@@ -33,18 +35,19 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--python", action="store_true", help="also time the reference engine with drag (once)")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene override (repeatable)")
     ap.add_argument("--out", type=Path, help="folder for the results (default benchmarks/results/, quick/ with --quick)")
     args = ap.parse_args(argv)
-    overrides = ["bursts.last_burst_time=1"] if args.quick else []
+    overrides = (["bursts.last_burst_time=1"] if args.quick else []) + args.set
     vacuum = apply_overrides(load_scene(REPO / "config" / "stromboli_table2.yaml"), overrides)
     drag = apply_overrides(vacuum, ["air={}"])
-    runs = {"compiled, vacuum": lambda: simulate_compiled(vacuum),
-            "compiled, sphere drag (cells)": lambda: simulate_compiled(drag),
-            "compiled, sphere drag, all pairs": lambda: simulate_compiled(drag, broadphase="none")}
+    kinds = {"compiled, vacuum": (vacuum, "auto"), "compiled, sphere drag (cells)": (drag, "auto"),
+             "compiled, sphere drag, all pairs": (drag, "none")}
+    runs = {name: (lambda s=s, b=b: simulate_compiled(s, broadphase=b)) for name, (s, b) in kinds.items()}
     times = {name: [] for name in runs}
     last = {}
-    for name, run in runs.items():
-        run()  # warm: compile or load the cache
+    for s, b in kinds.values():  # warm (compile or load the cache) on a few bursts
+        simulate_compiled(apply_overrides(s, ["bursts.last_burst_time=0.3"]), broadphase=b)
     for _ in range(1 if args.quick else args.repeat):
         for name, run in runs.items():
             last[name] = run()
@@ -63,7 +66,8 @@ def main(argv=None) -> int:
     out = args.out or REPO / "benchmarks" / "results" / ("quick" if args.quick else "")
     out.mkdir(parents=True, exist_ok=True)
     meta = {"machine": platform.processor() or platform.machine(), "python": platform.python_version(),
-            "repeat": 1 if args.quick else args.repeat, "scene": "config/stromboli_table2.yaml" + (" (1 s of bursts)" if args.quick else "")}
+            "repeat": 1 if args.quick else args.repeat, "scene": "config/stromboli_table2.yaml" + (" (1 s of bursts)" if args.quick else ""),
+            "set": args.set}
     (out / "air_engine.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2) + "\n")
     lines = ["| run | wall time (median) | vs vacuum | collisions | events | flights drag / parabola | p99 distance |",
              "|---|---|---|---|---|---|---|"]
