@@ -18,7 +18,7 @@ The engine knows nothing about outputs: ``events()`` yields typed events with th
 from __future__ import annotations
 
 import heapq
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Iterator, Union
 
 import numpy as np
@@ -70,13 +70,23 @@ class EngineConfig:
         vacuum, drag (with the bombs' own diameters and densities) in air. A new model has flown nothing."""
         if self.air is None:
             return Parabola(self.gravity)
-        if not isinstance(self.ground, FlatGround):
-            raise UserError("air: bombs in air land on a flat ground only (ground.z), not on a DEM yet")
         from .air.model import build as build_air
         from .flight.drag import Drag
 
-        return Drag.of(self.gravity, build_air(self.air, self.gravity), self.air.tolerance, self.ground.z,
-                       initial.diameter, initial.density)
+        air, dem = self.air, None
+        if isinstance(self.ground, FlatGround):
+            ground_z = self.ground.z
+        else:  # a DEM: flights are flown down to its floor, then land on it
+            from ..terrain.flight_landing import floor
+            from ..terrain.ground import DemGround
+
+            if not isinstance(self.ground, DemGround):
+                raise UserError(f"air: bombs in air land on a flat ground or a DEM, not on {type(self.ground).__name__}")
+            dem, ground_z = self.ground, floor(self.ground)
+            if air.atmosphere.vent_altitude == 0.0:  # not given: the DEM knows it (docs/air.md)
+                air = replace(air, atmosphere=replace(air.atmosphere, vent_altitude=dem.vent_altitude))
+        return Drag.of(self.gravity, build_air(air, self.gravity), air.tolerance, ground_z, initial.diameter,
+                       initial.density, dem)
 
     @property
     def flight(self) -> Parabola:

@@ -24,11 +24,11 @@ _FOLDER = os.path.dirname(os.path.abspath(__file__))  # as the import system nam
 # the compiled engine, and what its machine code takes from outside it: the contact tolerance
 # (collide), the stale-event rule (versions), the field layouts of the model objects it is compiled
 # for (flight/, ground), the drag kernels (air/) and the DEM's landing kernel and labels
-# (terrain/landing, terrain/ground)
+# (terrain/landing, terrain/ground) and the drag flights' landing on it (terrain/flight_landing)
 TERRAIN = PHYSICS.parent / "terrain"
 SOURCES = (sorted(PACKAGE.glob("*.py")) + [PHYSICS / "collide.py", PHYSICS / "versions.py", PHYSICS / "ground.py"]
            + sorted((PHYSICS / "flight").glob("*.py")) + sorted((PHYSICS / "air").glob("*.py"))
-           + [TERRAIN / "landing.py", TERRAIN / "ground.py"])
+           + [TERRAIN / "landing.py", TERRAIN / "ground.py", TERRAIN / "flight_landing.py"])
 
 
 def sources_hash(paths=SOURCES) -> str:

@@ -313,5 +313,47 @@ def frame_line(flight, i, t0, s, T):
     return parabola.frame_line(flight, i, t0, s, T)
 
 
+# -- landing on a DEM: the flights are flown down to the DEM's floor (``f.ground_z``), then land on it ------
+from ...terrain.flight_landing import settle  # noqa: E402  (this block only: kept apart from the above)
+from ...terrain.ground import DemGround, encode  # noqa: E402
+from ...terrain.landing import land  # noqa: E402
+
+
+@njit(**INLINE)
+def landing_on_dem(flight, ground, i, s):
+    """``flight.drag.landing_on_dem`` for one bomb: ``(tau, where)``. The engines ask a bomb's landing
+    first after each new anchor, so a flight flown again here (an oblique contact) is the one every later
+    question about that anchor reads, as in the Python model."""
+    flown(flight, i, s)
+    return _land_on_dem(flight, ground, i, s)
+
+
+@njit(**FLAT)
+def _land_on_dem(f, ground, i, s):
+    x, y, z, vx, vy, vz = s
+    d, rho = f.diameter[i], f.density[i]
+    g = ground
+    if not needs_drag(f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance):  # the exact parabola
+        tau, ci, cj, kind = land(g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy, g.fall_z, x, y, z, vx, vy, vz,
+                                 f.gravity)
+        return tau, encode(ci, cj, kind, g.heights.shape[1] - 1)
+    status, n, tau_end, tau, ci, cj, kind, refits = settle(
+        f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance, g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy,
+        g.fall_z, f.knots[i], f.count[i], f.landing[i], f.work)
+    if status == BUFFER_FULL or status == STEP_UNDERFLOW:  # as _fly: lands at once, the run is redone or refused
+        if f.tally[STATUS] == 0:
+            f.tally[STATUS], f.tally[FAILED] = status, i
+        n, tau_end, tau = 1, 0.0, 0.0
+        for c in range(3):
+            f.knots[i, 0, X + c] = s[c]
+            f.knots[i, 0, V + c] = s[3 + c]
+    if refits > 0:
+        f.count[i], f.landing[i] = n, tau_end
+        f.acc[i] = _deviation_rates(f.knots[i], n, f.gravity, f.step_acc[i], f.later_acc[i])
+        f.memo[i, 6] = math.nan
+    return tau, encode(ci, cj, kind, g.heights.shape[1] - 1)
+
+
 models.FLIGHT[DragFlights] = sys.modules[__name__]
 models.LANDING[(DragFlights, FlatGround)] = landing_on_plane
+models.LANDING[(DragFlights, DemGround)] = landing_on_dem

@@ -21,11 +21,14 @@ hand out is an anchor, flown from there. Contact times are then the earliest roo
 """
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..air import contact, flights, hermite
+from ...terrain import flight_landing
+from ...terrain.ground import DemGround, encode
+from ...terrain.landing import land_compiled
+from ..air import contact, flight as air_flight, flights, hermite
 from ..air.envelope import needs_drag
 from ..air.model import AirModel
 from ..ground import FlatGround
@@ -46,11 +49,14 @@ class Drag(NamedTuple):
     flown: dict  # (id, anchor bytes) -> Flight
     handed: dict  # id -> (state bytes, Flight, time on it) of the last state ``advance`` gave out
     tally: dict  # "drag" / "parabola": anchors flown each way
+    dem: Any = None  # a DemGround the flights land on (ground_z: its floor), or None: the plane ground_z
+    landed: Any = None  # with a DEM: (id, anchor bytes) -> (tau, where) of the flight's landing on it
 
     @classmethod
-    def of(cls, gravity, air, tolerance, ground_z, diameter, density) -> "Drag":
+    def of(cls, gravity, air, tolerance, ground_z, diameter, density, dem=None) -> "Drag":
+        """``dem``: flights end on this DEM (flown down to ``ground_z``, its ``flight_landing.floor``)."""
         return cls(float(gravity), air, float(tolerance), float(ground_z), np.asarray(diameter, float),
-                   np.asarray(density, float), {}, {}, {"drag": 0, "parabola": 0})
+                   np.asarray(density, float), {}, {}, {"drag": 0, "parabola": 0}, dem, {})
 
     # -- the flights ---------------------------------------------------------------------------------
     def flight(self, i: int, p: np.ndarray, v: np.ndarray) -> flights.Flight:
@@ -62,11 +68,39 @@ class Drag(NamedTuple):
             if needs_drag(self.air, d, rho, *map(float, p), *map(float, v), self.ground_z, self.tolerance):
                 f = flights.integrate(self.air, d, rho, p, v, self.ground_z, self.tolerance)
                 self.tally["drag"] += 1
+                if self.dem is not None:
+                    f = self._settle(f, d, rho, p, v, key)
             else:
                 f = vacuum_flight(p, v, self.ground_z, self.gravity)
                 self.tally["parabola"] += 1
+                if self.dem is not None:  # an exact parabola lands as in vacuum
+                    tau, ci, cj, kind = land_compiled(*self.dem.kernel_args, *map(float, p), *map(float, v),
+                                                      self.gravity)
+                    self.landed[key] = (float(tau), int(encode(ci, cj, kind, self.dem.shape[1] - 1)))
             self.flown[key] = f
         return f
+
+    def _settle(self, f: flights.Flight, d: float, rho: float, p, v, key) -> flights.Flight:
+        """The drag flight ``f`` landed on the DEM (``flight_landing.settle``, which may fly it again with a
+        smaller tolerance, in a buffer that grows as ``flights.integrate``'s)."""
+        capacity = max(flights.CAPACITY, 2 * len(f.knots))
+        while True:
+            knots = np.empty((capacity, hermite.WIDTH))
+            knots[:len(f.knots)] = f.knots
+            status, n, tau_end, tau, ci, cj, kind, refits = flight_landing.settle_compiled(
+                self.air, d, rho, *map(float, p), *map(float, v), self.ground_z, self.tolerance,
+                *self.dem.kernel_args, knots, len(f.knots), f.landing_time, np.empty(air_flight.WORK_SHAPE))
+            if status != air_flight.BUFFER_FULL:
+                break
+            if capacity >= flights.MAX_CAPACITY:
+                raise flights.FlightError(f"flight needs more than {flights.MAX_CAPACITY} steps")
+            capacity *= 8
+        if status == air_flight.STEP_UNDERFLOW:
+            raise flights.FlightError(f"step size underflow {float(tau_end):g} s after the anchor")
+        self.landed[key] = (float(tau), int(encode(ci, cj, kind, self.dem.shape[1] - 1)))
+        if refits == 0:
+            return f
+        return flights.Flight(knots[:n].copy(), float(tau_end), f.error_bound, f.evaluations, f.status)
 
     def located(self, i: int, p: np.ndarray, v: np.ndarray) -> tuple[flights.Flight, float]:
         """The flight that the state ``(p, v)`` of bomb ``i`` lies on, and the time on it."""
@@ -134,4 +168,18 @@ def landing_on_plane(flight: Drag, ground, p, v, ids):
     return tau, np.zeros(len(tau), dtype=np.int64)
 
 
+def landing_on_dem(flight: Drag, ground: DemGround, p, v, ids):
+    """First contact of drag flights with the DEM (``landing``'s solver for this pair): found when each
+    flight is flown (``Drag.flight``: ``terrain.flight_landing``; exact parabolas by the vacuum kernel)."""
+    if flight.dem is None or flight.dem.heights is not ground.heights:
+        raise ValueError("these drag flights were flown for another ground than this DEM")
+    p, v, ids = np.atleast_2d(p), np.atleast_2d(v), np.atleast_1d(ids)
+    tau, where = np.empty(len(ids)), np.empty(len(ids), np.int64)
+    for k, i in enumerate(ids.tolist()):
+        flight.flight(i, p[k], v[k])
+        tau[k], where[k] = flight.landed[(i, p[k].tobytes(), v[k].tobytes())]
+    return tau, where
+
+
 register_landing(Drag, FlatGround, landing_on_plane)
+register_landing(Drag, DemGround, landing_on_dem)

@@ -72,10 +72,4 @@ def dump(air: Air | None, scene) -> Any:
     return out
 
 
-def check(r, scene) -> None:
-    """Drag flies over the flat ground only, for now: a DEM needs its landing solver for drag."""
-    if scene.air is not None and scene.ground.dem is not None:
-        raise r.fail("air", "not with ground.dem yet: bombs in air land on a flat ground (ground.z) only")
-
-
-SECTION = Section("air", SCHEMA, None, read, dump, check)
+SECTION = Section("air", SCHEMA, None, read, dump, None)  # any ground: flat, or a DEM (terrain/flight_landing)

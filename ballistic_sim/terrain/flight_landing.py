@@ -1,0 +1,342 @@
+"""First contact of a drag flight (its dense output) with a DEM: the landing of bombs in air on terrain.
+
+A drag flight (``physics/air/flight.py``) is flown from its anchor down to a *floor*, a plane that the
+DEM's ground never lies below (its lowest node, or the fallback plane if lower: ``floor``). Its dense
+output is a quintic Hermite spline per step (``physics/air/hermite.py``); the landing is the earliest
+time at which that spline is at or below the ground ``H(x, y)``: the bilinear surface of ``landing.py``,
+the fallback plane ``fall_z`` off the DEM and in nodata cells (so that a bomb coming from there below
+a cell's edge hits the edge's vertical face, a wall). At the floor the bomb is at or below every
+ground, so every flight has a landing.
+
+Search (``contact``), step by step: a step's Bernstein control points bound its curve (the convex-hull
+property), so where the lowest z control point lies above the highest ground under the control points'
+horizontal box (``top_over``: the tiles' highest nodes for a large box, the patches' corners for a small
+one; a bilinear patch takes its extremes over a rectangle at the rectangle's corners), the step holds no
+contact and is skipped. Otherwise the step is swept from its start in intervals, halving an interval
+that is not excluded and doubling after one that is, down to intervals whose box is at most
+``resolution`` across (``RESOLUTION`` times the tolerance); in such an interval the height above the
+ground ``f = z - H`` is evaluated at both ends and a sign change is narrowed by the Illinois method to
+the last bits of the step time. So no contact is missed that goes deeper than about ``resolution``
+(times 1 + the slope) into the ground, whatever the step length: a ridge between two knots is found.
+
+Tolerance. The integrator bounds the flight's position error by dx with dx (1 + cot) <= THETA tol at
+the floor, cot of the impact angle there (``flight.fly``), and a position error dx moves a crossing of a
+surface by at most dx (1 + cot_s), cot_s of the angle between the velocity and the surface's tangent
+plane at the contact. Where the DEM is met more obliquely than the floor would have been, the flight
+is flown again with the tolerance scaled by (1 + cot) / (1 + cot_s) (``settle``), so that the landing
+point, too, is within THETA tol of the exact solution's.
+
+Anchor: a bomb at or below the ground at its anchor (rounding after a collision, or ejected onto the
+surface) lands at once unless it moves up from the ground there, as ``landing.patch_contact`` decides.
+
+One source, two executions (register_jitable, scalar arithmetic in one written order), like
+``landing.py``: the Python model calls ``settle_compiled``, the compiled engine inlines ``settle``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numba.extending import register_jitable
+
+from ..physics.air import hermite
+from ..physics.air.flight import BUFFER_FULL, COT_MAX, OK, STEP_UNDERFLOW, fly
+from ..physics.air.hermite import T, V, X
+from .landing import IN_HOLE, OFF_DEM, ON_DEM, TILE, WALL_X, WALL_Y, patch_height, patch_terms
+
+__all__ = ["RESOLUTION", "floor", "ground_at", "top_over", "contact", "settle", "settle_compiled"]
+
+RESOLUTION = 1e-3  # of the tolerance: the size of the intervals in which the sweep looks for a sign change
+EXCLUDE_MARGIN = 1e-9  # m: the hull test's allowance for the rounding of control points and heights
+EXACT_CELLS = 16  # a box over more cells than this is bounded by its tiles' highest nodes
+MIN_WIDTH = 1e-15  # step time: the sweep never halves below it
+ROOT_ITERATIONS = 100
+ROOT_WIDTH = 1e-15
+REFITS = 3  # flights flown again at most for an oblique contact
+REFIT_MARGIN = 1.1  # the tolerance of a refit is this much below the one the contact asked for
+
+
+def floor(ground) -> float:
+    """The plane no ground of this DEM lies below: its lowest node or its fallback plane."""
+    h = ground.heights
+    low = float(np.nanmin(h)) if np.isfinite(h).any() else ground.fall_z
+    return min(low, float(ground.fall_z))
+
+
+@register_jitable
+def ground_at(heights, x0, y0, dx, dy, fall_z, x, y):
+    """(height, i, j, kind) of the ground under (x, y): the patch of cell (i, j) (ON_DEM), the fallback
+    plane in a nodata cell (IN_HOLE) or beyond the DEM (OFF_DEM, i = j = -1)."""
+    ncx = heights.shape[1] - 1
+    ncy = heights.shape[0] - 1
+    if not (x0 <= x and x <= x0 + ncx * dx and y0 <= y and y <= y0 + ncy * dy):
+        return fall_z, -1, -1, OFF_DEM
+    i = int(math.floor(min((x - x0) / dx, ncx - 1.0)))
+    j = int(math.floor(min((y - y0) / dy, ncy - 1.0)))
+    h00 = float(heights[j, i])
+    h10 = float(heights[j, i + 1])
+    h01 = float(heights[j + 1, i])
+    h11 = float(heights[j + 1, i + 1])
+    if h00 != h00 or h10 != h10 or h01 != h01 or h11 != h11:
+        return fall_z, i, j, IN_HOLE
+    b, c, d = patch_terms(h00, h10, h01, h11)
+    return patch_height(h00, b, c, d, (x - (x0 + i * dx)) / dx, (y - (y0 + j * dy)) / dy), i, j, ON_DEM
+
+
+@register_jitable
+def _slope(heights, x0, y0, dx, dy, x, y, i, j, kind):
+    """(dH/dx, dH/dy) of the ground at (x, y) in cell (i, j): 0 on the fallback plane."""
+    if kind != ON_DEM:
+        return 0.0, 0.0
+    h00 = float(heights[j, i])
+    b, c, d = patch_terms(h00, float(heights[j, i + 1]), float(heights[j + 1, i]), float(heights[j + 1, i + 1]))
+    u = (x - (x0 + i * dx)) / dx
+    w = (y - (y0 + j * dy)) / dy
+    return (b + d * w) / dx, (c + d * u) / dy
+
+
+@register_jitable
+def top_over(heights, tile_top, x0, y0, dx, dy, fall_z, x_lo, x_hi, y_lo, y_hi):
+    """>= the ground's height everywhere in the box [x_lo, x_hi] x [y_lo, y_hi]."""
+    ncx = heights.shape[1] - 1
+    ncy = heights.shape[0] - 1
+    x_end = x0 + ncx * dx
+    y_end = y0 + ncy * dy
+    top = -math.inf
+    if x_lo < x0 or x_hi > x_end or y_lo < y0 or y_hi > y_end:
+        top = fall_z
+    if x_hi < x0 or x_lo > x_end or y_hi < y0 or y_lo > y_end:
+        return top
+    # the cells ground_at can pick for a point of the box (its index arithmetic is monotone in x, y)
+    i0 = int(math.floor(min(max((x_lo - x0) / dx, 0.0), ncx - 1.0)))
+    i1 = int(math.floor(min(max((x_hi - x0) / dx, 0.0), ncx - 1.0)))
+    j0 = int(math.floor(min(max((y_lo - y0) / dy, 0.0), ncy - 1.0)))
+    j1 = int(math.floor(min(max((y_hi - y0) / dy, 0.0), ncy - 1.0)))
+    if (i1 - i0 + 1) * (j1 - j0 + 1) > EXACT_CELLS:
+        for tj in range(j0 // TILE, j1 // TILE + 1):
+            for ti in range(i0 // TILE, i1 // TILE + 1):
+                t = float(tile_top[tj, ti])
+                top = t if t > top else top
+        return top
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            h00 = float(heights[j, i])
+            h10 = float(heights[j, i + 1])
+            h01 = float(heights[j + 1, i])
+            h11 = float(heights[j + 1, i + 1])
+            if h00 != h00 or h10 != h10 or h01 != h01 or h11 != h11:
+                top = fall_z if fall_z > top else top
+                continue
+            b, c, d = patch_terms(h00, h10, h01, h11)
+            xi = x0 + i * dx
+            yj = y0 + j * dy
+            u_lo = max((x_lo - xi) / dx, 0.0)
+            u_hi = min((x_hi - xi) / dx, 1.0)
+            w_lo = max((y_lo - yj) / dy, 0.0)
+            w_hi = min((y_hi - yj) / dy, 1.0)
+            for u in (u_lo, u_hi):
+                for w in (w_lo, w_hi):
+                    t = patch_height(h00, b, c, d, u, w)
+                    top = t if t > top else top
+    return top
+
+
+@register_jitable
+def _segment(b0, b1, b2, b3, b4, b5, a, b):
+    """The control points of the stretch [a, b] (0 <= a < b <= 1) of a degree-5 Bernstein polynomial."""
+    left, right = hermite.split(b0, b1, b2, b3, b4, b5, b)
+    if a <= 0.0:
+        return left
+    left2, right2 = hermite.split(left[0], left[1], left[2], left[3], left[4], left[5], a / b)
+    return right2
+
+
+@register_jitable
+def _range(p):
+    lo = p[0]
+    hi = p[0]
+    for k in range(1, 6):
+        lo = p[k] if p[k] < lo else lo
+        hi = p[k] if p[k] > hi else hi
+    return lo, hi
+
+
+@register_jitable
+def _above(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, s):
+    """f = z - H at step time ``s`` of the step with control points cx, cy, cz, and what lies under it."""
+    x = hermite.casteljau5(cx[0], cx[1], cx[2], cx[3], cx[4], cx[5], s)
+    y = hermite.casteljau5(cy[0], cy[1], cy[2], cy[3], cy[4], cy[5], s)
+    z = hermite.casteljau5(cz[0], cz[1], cz[2], cz[3], cz[4], cz[5], s)
+    h, i, j, kind = ground_at(heights, x0, y0, dx, dy, fall_z, x, y)
+    return z - h, i, j, kind, x, y
+
+
+@register_jitable
+def _narrow(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, lo, f_lo, hi, f_hi):
+    """(lo, hi) around the crossing of f from > 0 at lo to <= 0 at hi (Illinois, as flight._root)."""
+    side = 0
+    for _ in range(ROOT_ITERATIONS):
+        if hi - lo <= ROOT_WIDTH:
+            break
+        s = 0.5 * (lo + hi)
+        if f_lo != f_hi:
+            t = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+            if lo < t and t < hi:
+                s = t
+        f = _above(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, s)[0]
+        if f > 0.0:
+            lo = s
+            f_lo = f
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi = s
+            f_hi = f
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return lo, hi
+
+
+@register_jitable
+def _takes_off(heights, x0, y0, dx, dy, knots, i, j, kind):
+    """Whether a bomb at (or a hair below) the ground at its anchor moves up from it."""
+    x = knots[0, X]
+    y = knots[0, X + 1]
+    hx, hy = _slope(heights, x0, y0, dx, dy, x, y, i, j, kind)
+    return knots[0, V + 2] - (hx * knots[0, V] + hy * knots[0, V + 1]) > 0.0
+
+
+@register_jitable
+def _wall(x0, y0, dx, dy, ncx, ncy, x_lo, y_lo, i_lo, kind_lo, i):
+    """WALL_X or WALL_Y: the face entered from the open point (x_lo, y_lo) into a DEM cell of column i."""
+    if kind_lo == OFF_DEM:
+        return WALL_X if (x_lo < x0 or x_lo > x0 + ncx * dx) else WALL_Y
+    return WALL_X if i_lo != i else WALL_Y
+
+
+@register_jitable
+def contact(heights, tile_top, x0, y0, dx, dy, fall_z, knots, n, tau_end, resolution):
+    """First contact of the flight's dense output (``n`` knots, flown down to the floor at ``tau_end``)
+    with the ground: (tau, i, j, kind, k, s): the time after the anchor, the cell and what was hit, as
+    ``landing.land`` reports them, and the step and step time of the contact."""
+    ncx = heights.shape[1] - 1
+    ncy = heights.shape[0] - 1
+    if n < 2:
+        h, i, j, kind = ground_at(heights, x0, y0, dx, dy, fall_z, knots[0, X], knots[0, X + 1])
+        return knots[0, T], i, j, kind, 0, 0.0
+    for k in range(n - 1):
+        if k > 0 and knots[k, T] > tau_end:
+            break
+        cx = hermite.control_points(knots, k, 0)
+        cy = hermite.control_points(knots, k, 1)
+        cz = hermite.control_points(knots, k, 2)
+        h_k = knots[k + 1, T] - knots[k, T]
+        a = 0.0
+        w = 1.0
+        while a < 1.0:
+            b = a + w
+            if b > 1.0:
+                b = 1.0
+            sx = _segment(cx[0], cx[1], cx[2], cx[3], cx[4], cx[5], a, b)
+            sy = _segment(cy[0], cy[1], cy[2], cy[3], cy[4], cy[5], a, b)
+            sz = _segment(cz[0], cz[1], cz[2], cz[3], cz[4], cz[5], a, b)
+            x_lo, x_hi = _range(sx)
+            y_lo, y_hi = _range(sy)
+            z_lo, z_hi = _range(sz)
+            top = top_over(heights, tile_top, x0, y0, dx, dy, fall_z, x_lo, x_hi, y_lo, y_hi)
+            if z_lo > top + EXCLUDE_MARGIN * (1.0 + abs(top)):  # no contact in [a, b]
+                a = b
+                w = w * 2.0
+                continue
+            size = max(x_hi - x_lo, y_hi - y_lo, z_hi - z_lo)
+            if size > resolution and b - a > MIN_WIDTH:
+                w = 0.5 * (b - a)
+                continue
+            f_a, i_a, j_a, kind_a, xa, ya = _above(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, a)
+            if not f_a > 0.0:
+                if k > 0 or a > 0.0 or not _takes_off(heights, x0, y0, dx, dy, knots, i_a, j_a, kind_a):
+                    return knots[k, T] + a * h_k, i_a, j_a, kind_a, k, a
+                f_a = 0.0  # leaving the ground: above it from here on until it comes back
+            f_b = _above(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, b)[0]
+            if not f_b > 0.0:
+                lo, hi = _narrow(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, a, f_a, b, f_b)
+                f, i, j, kind, x, y = _above(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, hi)
+                if kind == ON_DEM:
+                    f_lo, i_lo, j_lo, kind_lo, x_lo2, y_lo2 = _above(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, lo)
+                    if kind_lo == OFF_DEM or kind_lo == IN_HOLE:  # from the open into the DEM below its edge
+                        kind = _wall(x0, y0, dx, dy, ncx, ncy, x_lo2, y_lo2, i_lo, kind_lo, i)
+                return knots[k, T] + hi * h_k, i, j, kind, k, hi
+            a = b
+    # rounding only (the floor is at or below every ground): the end of the flight
+    k, s = hermite.step_at(knots, n, tau_end)
+    h, i, j, kind = ground_at(heights, x0, y0, dx, dy, fall_z, hermite.position(knots, k, 0, s),
+                              hermite.position(knots, k, 1, s))
+    return tau_end, i, j, kind, k, s
+
+
+@register_jitable
+def _cot(vx, vy, vz, nx, ny, nz):
+    """cot of the angle between the velocity and the plane of normal n (capped at COT_MAX)."""
+    vv = (vx * vx + vy * vy) + vz * vz
+    nn = (nx * nx + ny * ny) + nz * nz
+    vn = abs((vx * nx + vy * ny) + vz * nz)
+    across = vv * nn - vn * vn
+    across = across if across > 0.0 else 0.0
+    if not vn * COT_MAX > math.sqrt(across):
+        return COT_MAX
+    return math.sqrt(across) / vn
+
+
+@register_jitable
+def incidence_cot(heights, x0, y0, dx, dy, knots, k, s, i, j, kind):
+    """cot of the angle between the dense output's velocity at (step k, time s) and what it hit."""
+    vx = hermite.velocity(knots, k, 0, s)
+    vy = hermite.velocity(knots, k, 1, s)
+    vz = hermite.velocity(knots, k, 2, s)
+    if kind == WALL_X:
+        return _cot(vx, vy, vz, 1.0, 0.0, 0.0)
+    if kind == WALL_Y:
+        return _cot(vx, vy, vz, 0.0, 1.0, 0.0)
+    if kind != ON_DEM:
+        return _cot(vx, vy, vz, 0.0, 0.0, 1.0)
+    hx, hy = _slope(heights, x0, y0, dx, dy, hermite.position(knots, k, 0, s), hermite.position(knots, k, 1, s),
+                    i, j, kind)
+    return _cot(vx, vy, vz, -hx, -hy, 1.0)
+
+
+@register_jitable
+def settle(m, diameter, density, x, y, z, vx, vy, vz, floor_z, tolerance, heights, tile_top, x0, y0, dx, dy,
+           fall_z, knots, n, tau_end, work):
+    """The landing on the DEM of the drag flight in ``knots`` (``n`` knots, flown from the anchor (x, ..., vz)
+    down to ``floor_z`` at ``tau_end`` within ``tolerance``), flying it again in place with a smaller
+    tolerance while the contact is more oblique than the floor's impact (module doc).
+
+    Returns (status, n, tau_end, tau, i, j, kind, refits): the flight's status (OK, or the integrator's
+    BUFFER_FULL / STEP_UNDERFLOW of a refit), its knots and floor landing time as they now are, the
+    landing, and how many times it was flown again."""
+    resolution = RESOLUTION * tolerance
+    tol_used = tolerance
+    refits = 0
+    while True:
+        tau, i, j, kind, k, s = contact(heights, tile_top, x0, y0, dx, dy, fall_z, knots, n, tau_end, resolution)
+        if n < 2 or refits >= REFITS:
+            return OK, n, tau_end, tau, i, j, kind, refits
+        kf, sf = hermite.step_at(knots, n, tau_end)
+        cot_floor = _cot(hermite.velocity(knots, kf, 0, sf), hermite.velocity(knots, kf, 1, sf),
+                         hermite.velocity(knots, kf, 2, sf), 0.0, 0.0, 1.0)
+        cot_here = incidence_cot(heights, x0, y0, dx, dy, knots, k, s, i, j, kind)
+        if tol_used * (1.0 + cot_here) <= tolerance * (1.0 + cot_floor):
+            return OK, n, tau_end, tau, i, j, kind, refits
+        tol_next = tolerance * (1.0 + cot_floor) / ((1.0 + cot_here) * REFIT_MARGIN)
+        tol_used = tol_next if tol_next < tol_used else tol_used / REFIT_MARGIN
+        status, n, tau_end, bound, evals = fly(m, diameter, density, x, y, z, vx, vy, vz, floor_z, tol_used,
+                                               knots, work)
+        refits += 1
+        if status == BUFFER_FULL or status == STEP_UNDERFLOW:
+            return status, n, tau_end, 0.0, -1, -1, OFF_DEM, refits
+
+
+settle_compiled = njit(cache=True, error_model="numpy", _nrt=False)(settle)
