@@ -147,28 +147,40 @@ def flown(f, i, s):
 
 @njit(**FLAT)
 def _fly(f, i, s):
-    a = f.anchor
     x, y, z, vx, vy, vz = s
     d, rho = f.diameter[i], f.density[i]
     if needs_drag(f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance):
         status, n, tau, bound, evals = fly(f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance,
                                            f.knots[i], f.work)
         if status == BUFFER_FULL or status == STEP_UNDERFLOW:
-            if f.tally[STATUS] == 0:
-                f.tally[STATUS], f.tally[FAILED] = status, i
-            n, tau = 1, 0.0  # lands at once: the run ends soon and is run again, or refused
-            for c in range(3):
-                f.knots[i, 0, X + c] = s[c]
-                f.knots[i, 0, V + c] = s[3 + c]
+            n, tau = _failed(f, i, s, status)
         f.tally[DRAG] += 1
     else:
         n, tau = _vacuum_flight(f, i, s)
         f.tally[PARABOLA] += 1
+    _keep(f, i, s, n, tau)
+
+
+@njit(**FLAT)
+def _failed(f, i, s, status):
+    """A flight the integrator could not complete: recorded, and it lands at once (the run ends soon and
+    is run again with larger slots, or refused). Returns (knots, landing time) of that one-knot flight."""
+    if f.tally[STATUS] == 0:
+        f.tally[STATUS], f.tally[FAILED] = status, i
+    for c in range(3):
+        f.knots[i, 0, X + c] = s[c]
+        f.knots[i, 0, V + c] = s[3 + c]
+    return 1, 0.0
+
+
+@njit(**FLAT)
+def _keep(f, i, s, n, tau):
+    """Bomb i's slot now holds the ``n`` knots of the flight from anchor ``s``, landing ``tau`` after it."""
     f.count[i], f.landing[i] = n, tau
     f.acc[i] = _deviation_rates(f.knots[i], n, f.gravity, f.step_acc[i], f.later_acc[i])
     f.memo[i, 6] = math.nan
     for c in range(6):
-        a[i, c] = s[c]
+        f.anchor[i, c] = s[c]
 
 
 # -- the flight-model interface (models.py) -------------------------------------------------------
@@ -313,44 +325,45 @@ def frame_line(flight, i, t0, s, T):
     return parabola.frame_line(flight, i, t0, s, T)
 
 
-# -- landing on a DEM: the flights are flown down to the DEM's floor (``f.ground_z``), then land on it ------
-from ...terrain.flight_landing import settle  # noqa: E402  (this block only: kept apart from the above)
+# -- landing on a DEM: each new anchor flown onto it (terrain/flight_landing.fly_onto) --------------------
+from ...terrain import flight_landing  # noqa: E402  (this block's imports kept apart from the above)
 from ...terrain.ground import DemGround, encode  # noqa: E402
 from ...terrain.landing import land  # noqa: E402
 
 
 @njit(**INLINE)
 def landing_on_dem(flight, ground, i, s):
-    """``flight.drag.landing_on_dem`` for one bomb: ``(tau, where)``. The engines ask a bomb's landing
-    first after each new anchor, so a flight flown again here (an oblique contact) is the one every later
-    question about that anchor reads, as in the Python model."""
-    flown(flight, i, s)
+    """``flight.drag.landing_on_dem`` for one bomb: ``(tau, where)``. A new anchor is flown here, onto the
+    DEM (its floors depend on the DEM, which ``_fly`` does not know), as the Python model flies it: the
+    engines ask a bomb's landing first after each new anchor, before any other question about it."""
     return _land_on_dem(flight, ground, i, s)
 
 
 @njit(**FLAT)
-def _land_on_dem(f, ground, i, s):
+def _land_on_dem(f, g, i, s):
     x, y, z, vx, vy, vz = s
     d, rho = f.diameter[i], f.density[i]
-    g = ground
+    new = not _is_anchor(f.anchor, i, s)
     if not needs_drag(f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance):  # the exact parabola
+        if new:
+            n, tau_end = _vacuum_flight(f, i, s)
+            f.tally[PARABOLA] += 1
+            _keep(f, i, s, n, tau_end)
         tau, ci, cj, kind = land(g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy, g.fall_z, x, y, z, vx, vy, vz,
                                  f.gravity)
-        return tau, encode(ci, cj, kind, g.heights.shape[1] - 1)
-    status, n, tau_end, tau, ci, cj, kind, refits = settle(
-        f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance, g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy,
-        g.fall_z, f.knots[i], f.count[i], f.landing[i], f.work)
-    if status == BUFFER_FULL or status == STEP_UNDERFLOW:  # as _fly: lands at once, the run is redone or refused
-        if f.tally[STATUS] == 0:
-            f.tally[STATUS], f.tally[FAILED] = status, i
-        n, tau_end, tau = 1, 0.0, 0.0
-        for c in range(3):
-            f.knots[i, 0, X + c] = s[c]
-            f.knots[i, 0, V + c] = s[3 + c]
-    if refits > 0:
-        f.count[i], f.landing[i] = n, tau_end
-        f.acc[i] = _deviation_rates(f.knots[i], n, f.gravity, f.step_acc[i], f.later_acc[i])
-        f.memo[i, 6] = math.nan
+    elif new:
+        status, n, tau_end, tau, ci, cj, kind, bound, evals = flight_landing.fly_onto(
+            f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance, g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy,
+            g.fall_z, f.knots[i], f.work)
+        if status == BUFFER_FULL or status == STEP_UNDERFLOW:
+            n, tau_end = _failed(f, i, s, status)
+            tau = 0.0
+        f.tally[DRAG] += 1
+        _keep(f, i, s, n, tau_end)
+    else:  # asked again: the same search on the same flight
+        found, tau, ci, cj, kind, k, sk = flight_landing.contact(
+            g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy, g.fall_z, f.knots[i], f.count[i], f.landing[i],
+            flight_landing.RESOLUTION * f.tolerance)
     return tau, encode(ci, cj, kind, g.heights.shape[1] - 1)
 
 

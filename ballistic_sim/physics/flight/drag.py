@@ -66,10 +66,11 @@ class Drag(NamedTuple):
         if f is None:
             d, rho = float(self.diameter[i]), float(self.density[i])
             if needs_drag(self.air, d, rho, *map(float, p), *map(float, v), self.ground_z, self.tolerance):
-                f = flights.integrate(self.air, d, rho, p, v, self.ground_z, self.tolerance)
+                if self.dem is None:
+                    f = flights.integrate(self.air, d, rho, p, v, self.ground_z, self.tolerance)
+                else:
+                    f = self._fly_onto_dem(d, rho, p, v, key)
                 self.tally["drag"] += 1
-                if self.dem is not None:
-                    f = self._settle(f, d, rho, p, v, key)
             else:
                 f = vacuum_flight(p, v, self.ground_z, self.gravity)
                 self.tally["parabola"] += 1
@@ -80,16 +81,15 @@ class Drag(NamedTuple):
             self.flown[key] = f
         return f
 
-    def _settle(self, f: flights.Flight, d: float, rho: float, p, v, key) -> flights.Flight:
-        """The drag flight ``f`` landed on the DEM (``flight_landing.settle``, which may fly it again with a
-        smaller tolerance, in a buffer that grows as ``flights.integrate``'s)."""
-        capacity = max(flights.CAPACITY, 2 * len(f.knots))
+    def _fly_onto_dem(self, d: float, rho: float, p, v, key) -> flights.Flight:
+        """The flight onto the DEM (``terrain.flight_landing.fly_onto``: floors around the bomb, the first
+        contact, refits for oblique contacts) in a buffer that grows as ``flights.integrate``'s."""
+        capacity = flights.CAPACITY
         while True:
             knots = np.empty((capacity, hermite.WIDTH))
-            knots[:len(f.knots)] = f.knots
-            status, n, tau_end, tau, ci, cj, kind, refits = flight_landing.settle_compiled(
+            status, n, tau_end, tau, ci, cj, kind, bound, evals = flight_landing.fly_onto_compiled(
                 self.air, d, rho, *map(float, p), *map(float, v), self.ground_z, self.tolerance,
-                *self.dem.kernel_args, knots, len(f.knots), f.landing_time, np.empty(air_flight.WORK_SHAPE))
+                *self.dem.kernel_args, knots, np.empty(air_flight.WORK_SHAPE))
             if status != air_flight.BUFFER_FULL:
                 break
             if capacity >= flights.MAX_CAPACITY:
@@ -98,9 +98,7 @@ class Drag(NamedTuple):
         if status == air_flight.STEP_UNDERFLOW:
             raise flights.FlightError(f"step size underflow {float(tau_end):g} s after the anchor")
         self.landed[key] = (float(tau), int(encode(ci, cj, kind, self.dem.shape[1] - 1)))
-        if refits == 0:
-            return f
-        return flights.Flight(knots[:n].copy(), float(tau_end), f.error_bound, f.evaluations, f.status)
+        return flights.Flight(knots[:n].copy(), float(tau_end), float(bound), int(evals), int(status))
 
     def located(self, i: int, p: np.ndarray, v: np.ndarray) -> tuple[flights.Flight, float]:
         """The flight that the state ``(p, v)`` of bomb ``i`` lies on, and the time on it."""
