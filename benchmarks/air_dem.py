@@ -3,9 +3,9 @@
 The scenes: ``stromboli_table2`` and ``stromboli_dem`` (Table 2 from the synthetic DEM's central crater),
 both with ``air: {}`` (sphere drag, ISA, no wind) and the same atmosphere (the flat scene's vent put at
 the DEM's vent altitude, which the DEM scene takes by default), seed 1. The runs alternate in one loop
-so that both see the same machine load (``terrain.engine_runs``: the first round untimed, then medians
-of ``--repeat``); a vacuum pair gives the reference ratio. The DEM's drag flights are flown down to its
-floor (the sea, ~750 m under the vent) before the landing search, which is most of their extra cost.
+so that both see the same machine load (the first round untimed, then medians of ``--repeat``); a
+vacuum pair gives the reference ratio, and a drag pair whose slots hold 4,096 knots from the start
+(``CompiledEngine.slot``) shows what the reruns with larger slots cost (docs/air.md, "On a DEM").
 
     .venv/bin/python benchmarks/air_dem.py              # writes benchmarks/results/air_dem.{json,md}
     .venv/bin/python benchmarks/air_dem.py --repeat 3 --out /tmp/air_dem
@@ -15,14 +15,14 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import statistics
 import sys
+import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
-
-from terrain import engine_runs  # noqa: E402
 
 from ballistic_sim.physics.engine import EngineConfig  # noqa: E402
 from ballistic_sim.physics.sampling import sample  # noqa: E402
@@ -38,25 +38,55 @@ def scenes() -> dict:
             "drag, flat ground": apply_overrides(flat, air), "drag, DEM": apply_overrides(dem, air)}
 
 
+SLOT = 4096  # knots per bomb that Table 2 on the DEM ends up with (its 0.08 mm bombs)
+
+
+def engine_runs(cases: dict, repeat: int) -> dict:
+    """Median wall time of the whole compiled run (sampling excluded) per (scene, first slot), alternated."""
+    from ballistic_sim.physics.compiled import CompiledEngine
+
+    prepared = {name: (sample(s, 1), EngineConfig.from_scene(s), slot) for name, (s, slot) in cases.items()}
+    times = {name: [] for name in cases}
+    slots = {}
+    for k in range(repeat + 1):  # the first round compiles / loads the cache: untimed
+        for name, (init, config, slot) in prepared.items():
+            engine = CompiledEngine(init, config, "none")
+            engine.slot = slot
+            t = time.perf_counter()
+            engine.run()
+            if k:
+                times[name].append(time.perf_counter() - t)
+            slots[name] = engine.slot
+    return {name: {"median_s": statistics.median(ts), "times_s": ts, "last_slot": slots[name]}
+            for name, ts in times.items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks" / "results" / "air_dem")
     args = ap.parse_args()
     s = scenes()
-    runs = engine_runs(s, args.repeat)
+    cases = {name: (scene, 0) for name, scene in s.items()}
+    cases.update({f"{name}, slots of {SLOT}": (s[name], SLOT) for name in ("drag, flat ground", "drag, DEM")})
+    runs = engine_runs(cases, args.repeat)
     floor = EngineConfig.from_scene(s["drag, DEM"]).flight_for(sample(s["drag, DEM"], 1)).ground_z
     ms = {name: r["median_s"] * 1e3 for name, r in runs.items()}
     drag, vac = ms["drag, DEM"] / ms["drag, flat ground"], ms["vacuum, DEM"] / ms["vacuum, flat ground"]
-    result = {"runs": runs, "ratio_drag": drag, "ratio_vacuum": vac, "floor_m": floor, "repeat": args.repeat,
+    big = ms[f"drag, DEM, slots of {SLOT}"] / ms[f"drag, flat ground, slots of {SLOT}"]
+    result = {"runs": runs, "ratio_drag": drag, "ratio_vacuum": vac, "ratio_drag_big_slots": big, "floor_m": floor,
+              "repeat": args.repeat,
               "machine": platform.processor() or platform.machine(), "python": platform.python_version()}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".json").write_text(json.dumps(result, indent=1) + "\n")
     lines = [f"Table 2, seed 1, whole compiled run, medians of {args.repeat}, alternated "
-             f"(`benchmarks/air_dem.py`); the DEM's floor {floor:.1f} m under the vent:", "",
+             f"(`benchmarks/air_dem.py`; the DEM's own floor, the sea, {-floor:.1f} m under the vent):", "",
              "| flight | flat ground (ms) | DEM (ms) | DEM / flat |", "|---|---:|---:|---:|",
              f"| vacuum | {ms['vacuum, flat ground']:.1f} | {ms['vacuum, DEM']:.1f} | {vac:.2f} |",
-             f"| drag | {ms['drag, flat ground']:.1f} | {ms['drag, DEM']:.1f} | {drag:.2f} |"]
+             f"| drag | {ms['drag, flat ground']:.1f} | {ms['drag, DEM']:.1f} | {drag:.2f} |",
+             f"| drag, slots of {SLOT} knots from the start | {ms[f'drag, flat ground, slots of {SLOT}']:.1f} | "
+             f"{ms[f'drag, DEM, slots of {SLOT}']:.1f} | {big:.2f} |", "",
+             "Slots the runs ended with: " + ", ".join(f"{name} {r['last_slot']}" for name, r in runs.items()) + "."]
     args.out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -10,7 +10,7 @@ parabola's landing on the DEM, which drag only shortens; a flight that reaches i
 (wind, a valley beyond) is flown again to the lowest ground around its end too, and at last to the DEM's
 own floor (``floor``: its lowest node or the fallback plane), under every ground. A floor close under the
 bomb matters: a small bomb falls at its terminal speed (Table 2 draws some of 0.08 mm: 0.13 m/s) with the
-integrator's steps bound by stability, so the sea 750 m under a vent cost one 165,000 steps, 50 times more.
+integrator's steps bound by stability, so the sea 716 m under the vent cost one 165,000 steps, 50 times more.
 
 Search (``contact``), step by step up to the floor: a step's Bernstein control points bound its curve
 (the convex-hull property), so where the lowest z control point lies above the highest ground under the

@@ -7,6 +7,10 @@ dv/dt = -g e_z - (rho_air Cd A / 2m) |v - w| (v - w). The model flies each ancho
 flight (``flown``); advancing, landing and contact searches all read that one dense output, so the
 engine's answers about a bomb never disagree with each other by more than rounding.
 
+Over a DEM (``dem``) each flight is flown down to a floor under the bomb and ends at the first contact of
+its dense output with the terrain (``terrain.flight_landing.fly_onto``, kept in ``landed``); ``ground_z``
+is then the DEM's own floor, under every ground, for ``needs_drag``'s bound and the exact parabolas.
+
 Model only what a scene needs: where drag cannot move a bomb's landing point (nor any point before it)
 by more than the tolerance (``envelope.needs_drag``, a bound from the anchor state), the bomb flies as
 its exact vacuum parabola, held as a flight of one step (a quintic Hermite through a parabola is the
