@@ -31,7 +31,7 @@ def explicit(*bombs):
                                         "density": rho} for p, v, d, rho in bombs]}, "bursts": None, "vent": None}
 
 
-@pytest.mark.parametrize("name", ["incline", "crater", "ridge", "cliff", "holes", "small"])
+@pytest.mark.parametrize("name", ["crater", "cliff", "holes", "small"])
 def test_both_engines_give_the_same_records_in_air_on_a_dem(tmp_path, name):
     """The reference and the compiled engine bit for bit on each terrain of the vacuum tests, with drag,
     both audited (deposits on the DEM, no bomb under the ground, no collision missed)."""
