@@ -81,7 +81,8 @@ class EngineConfig:
             from ..terrain.ground import DemGround
 
             if not isinstance(self.ground, DemGround):
-                raise UserError(f"air: bombs in air land on a flat ground or a DEM, not on {type(self.ground).__name__}")
+                raise UserError(f"air: bombs in air land on a flat ground or a DEM, not on "
+                                f"{type(self.ground).__name__}")
             dem, ground_z = self.ground, floor(self.ground)
             if air.atmosphere.vent_altitude == 0.0:  # not given: the DEM knows it (docs/air.md)
                 air = replace(air, atmosphere=replace(air.atmosphere, vent_altitude=dem.vent_altitude))

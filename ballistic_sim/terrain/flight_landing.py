@@ -45,7 +45,7 @@ from numba import njit
 from numba.extending import register_jitable
 
 from ..physics.air import hermite
-from ..physics.air.flight import BUFFER_FULL, COT_MAX, OK, STEP_UNDERFLOW, fly
+from ..physics.air.flight import BUFFER_FULL, COT_MAX, STEP_UNDERFLOW, fly
 from ..physics.air.hermite import T, V, X
 from .landing import IN_HOLE, OFF_DEM, ON_DEM, TILE, WALL_X, WALL_Y, land, patch_height, patch_terms
 
