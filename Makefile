@@ -65,12 +65,17 @@ test: $(STAMP)
 # benchmarks/results/speed.{json,md} and PNGs (under 15 min on 2 cores; `benchmarks/speed.py --quick`
 # is a one-minute check that writes benchmarks/results/quick/); then the terrain benchmark (Table 2 on a
 # 2000 x 2000 DEM against flat ground, DEM loading: benchmarks/results/terrain.{json,md}); then Table 2
-# with drag against vacuum and the reference engine (benchmarks/results/air_engine.{json,md}, ~3 min).
+# with drag against vacuum and the reference engine (benchmarks/results/air_engine.{json,md}, ~3 min),
+# the same at 2e4 bombs (results/air_2e4/, ~12 min: all pairs under drag takes ~10 of them), and Table 2
+# with drag on a DEM against flat ground (results/air_dem.{json,md}).
 .PHONY: bench
 bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/speed.py
 	$(VENV)/bin/python benchmarks/terrain.py
 	$(VENV)/bin/python benchmarks/air_engine.py --python
+	$(VENV)/bin/python benchmarks/air_engine.py --set bursts.particles_per_burst.mean=200 --repeat 1 \
+	  --out benchmarks/results/air_2e4
+	$(VENV)/bin/python benchmarks/air_dem.py
 
 # Rewrites constraints.txt from what is installed in .venv (real distributions only: the ROS
 # wheels also ship *.egg-info folders that pip would list but that are not on PyPI).
