@@ -195,6 +195,17 @@ def test_envelope_bounds_the_drag_deviation_from_the_local_parabola(bomb, share)
         assert np.linalg.norm(true - parabola) <= bound * (1 + 1e-9) + 1e-9
 
 
+def test_the_landing_shift_bound_vanishes_with_the_drag():
+    """Tight as drag vanishes (it once kept 5 % of the flight time's horizontal travel, metres, whatever
+    the air, so that hardly any bomb flew as its exact parabola): in a near-vacuum a bomb needs no drag."""
+    v = launch(60.0, 45.0, 30.0)
+    thin = [Air(atmosphere=Atmosphere(model="constant", density=rho), drag=Drag(model="constant"))
+            for rho in (1e-3, 1e-6, 1e-9)]  # a constant Cd: drag in proportion to the density
+    bounds = [landing_shift_bound(build(air, G), 1.0, ROCK, 0.0, 0.0, 0.0, *v, 0.0) for air in thin]
+    assert bounds[0] > bounds[1] > bounds[2] and bounds[2] < 1e-6
+    assert bounds[1] == pytest.approx(1e-3 * bounds[0], rel=0.05)  # linear in the drag
+
+
 @settings(max_examples=40, deadline=None)
 @given(bombs)
 def test_landing_shift_bound_holds(bomb):

@@ -185,11 +185,11 @@ def landing_shift_bound(m, diameter, density, x, y, z, vx, vy, vz, ground_z):
         if not a < g:
             return math.inf
         t_next = _landing_time(z, vz, ground_z, g - a)
-        if t_next <= t_plus:
+        if t_next <= t_plus:  # a holds over [0, t_plus], so the flight lands by t_next: bound with t_next
             t_minus = _landing_time(z, vz, ground_z, g + a)
-            late = t_plus - t_vac
+            late = t_next - t_vac
             early = t_vac - t_minus
-            return 0.5 * a * t_plus * t_plus + math.sqrt(vx * vx + vy * vy) * (late if late > early else early)
+            return 0.5 * a * t_next * t_next + math.sqrt(vx * vx + vy * vy) * (late if late > early else early)
         t_plus = 1.05 * t_next
     return math.inf
 
