@@ -350,8 +350,8 @@ def air_scenes(draw):
 
 
 @pytest.mark.xfail(strict=False, raises=(AuditError, AssertionError), reason=(
-    "found the known bugs below (the position error above a loose tolerance in the zone; a C_R = 0 pair "
-    "pushed together); not strict: which examples "
+    "found the known limit below (a C_R = 0 pair pushed together; the position error above a loose "
+    "tolerance in the zone, fixed since); not strict: which examples "
     "hypothesis draws differs with what ran before it in the session, and some draws miss them"))
 @settings(max_examples=25, deadline=None, derandomize=True, database=None, phases=[Phase.generate],
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -412,15 +412,13 @@ def test_an_inelastic_pair_pushed_together_by_the_zone(engine):
     assert len(collisions["t"]) >= 2
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "known bug: air/flight.py's step control trusts the Dormand-Prince estimate on 4 steps of ~1.3 s: at "
-    "tolerance 1e-2 m the position error reaches 2.3 cm (at landing: the landing point is 6.4 mm off, the "
-    "landing time 8.7e-4 s late at 25 m/s sink); 0.24 mm at 1e-3 m, 2.6 mm at 1e-2 m without the zone"))
 @pytest.mark.parametrize("engine", ENGINES)
 def test_known_bug_position_error_above_a_loose_tolerance_in_the_zone(engine):
     """Found by the random scenes: a 2 m, 300 kg/m^3 bomb thrown up at 26 m/s from 0.9 m off the vent
-    centre, inside a 5 m reduced-drag zone, tolerance 1 cm: its landing time is off by more than the
-    tolerance over the sink rate."""
+    centre, inside a 5 m reduced-drag zone, tolerance 1 cm: its landing time was off by more than the
+    tolerance over the sink rate (2.3 cm of position error). One 4.2 s step spanned the apex, where
+    |u| = 2 m/s puts the drag law's singularity 0.2 s away, and the Dormand-Prince estimate was 20-90x
+    too small there; steps now resolve |u| / |a| (flight._drag_scale_step)."""
     rows = [(0.0, (0.5, 0.7191517899282065, 0.0), (0.0, -2.0, 25.9512368967545), 2.0, 300.0)]
     scene = air_scene(rows, {"tolerance": 1e-2, "drag": {"reduced_drag_radius": 5.0}})
     deposits, _, _ = fly(engine, scene, "known bug: loose tolerance in the zone")

@@ -24,6 +24,15 @@ measured values (``fly``). THETA = THETA_ACC + THETA_INT = 3/4 leaves a quarter 
 the error estimates' own inexactness. tests/test_air_flight.py checks the bound against an independent
 integration at rtol 1e-12 over the whole range of bombs.
 
+Step caps. The estimates hold only for steps short against the scale on which the right-hand side
+varies. Drag |u| u (u = v - w) is analytic but at |u| = 0, and along a flight u(t) ~ u0 + a t puts that
+(complex) singularity |u| / |a| away in time: near the apex of a steep throw, where |u| is the small
+horizontal speed, a step spanning the apex misjudged its error 20-90x (a 2 m pumice at 1 cm tolerance:
+2.3 cm off). So a step spans at most C_U (|u| + u_floor) / |a| from its start, u_floor the speed below
+which drag is too slow to matter (``_drag_scale_step``); on Table 2 this costs 5 % more steps at the
+default tolerance and 13 % at 1 cm (``benchmarks/air_step_control.py``). A step also spans at most
+LAND_SPAN vacuum times to the ground, so no trial stage strays far below it.
+
 Pieces. The right-hand side switches formula at layer, profile, zone and drag-curve bounds
 (``dynamics.py``). A step holds the regime of its start for all its stages; if a stage lands outside
 it, the crossing is located on the step's dense output (exact for the held formulas up to the crossing)
@@ -50,6 +59,7 @@ from . import hermite
 from .dynamics import acceleration, ballistic_factor, regime_of
 from .hermite import A_IN, A_OUT, T, V, WIDTH, X
 from .model import CONSTANT, SPHERE
+from .wind import wind_at
 
 # Dormand-Prince RK5(4)7M: nodes, coefficients, 5th-order weights (= the last row) and their
 # difference from the 4th-order ones (the local error estimate).
@@ -75,6 +85,9 @@ ROOT_WIDTH = 1e-15  # step time: crossings located to the last bits of [0, 1]
 SWITCH_RETRIES = 3  # regime changes at one instant before the step ignores further switches
 H_MIN = 1e-12  # s, relative to max(1, time): below it the flight cannot be integrated
 GROW, SHRINK, SAFETY = 3.0, 0.2, 0.9
+C_U = 2.0  # a step spans at most this many of the drag law's time scale |u| / |a| (see _drag_scale_step)
+Q_U = 10.0  # scales u_floor; both calibrated on Table 2's flights (benchmarks/air_step_control.py)
+LAND_SPAN = 2.0  # a step spans at most this many vacuum times to the ground (see _step_cap)
 
 OK, BUFFER_FULL, STEP_UNDERFLOW, NO_BOUND = 0, 1, 2, 3
 STATUS = ("ok", "knot buffer full", "step size underflow", "error bound above the tolerance")
@@ -221,6 +234,46 @@ def _interpolation_gap(knots, n, h, ax1, ay1, az1, work):
 
 
 @register_jitable
+def _drag_scale_step(m, regime, knots, k, tol_p, t_h):
+    """The longest step from knot ``k`` that resolves the drag law: C_U (|u| + u_floor) / |a|.
+
+    The drag |u| u of the relative velocity u = v - w is analytic but for |u| = 0: along a flight
+    u(t) ~ u0 + a t, so |u| / |a| is the distance in time to that (complex) singularity. A step longer
+    than that distance is not in the asymptotic regime of the Dormand-Prince estimate, which then
+    misjudges its error by factors of 10-100 (near the apex of a steep throw, where |u| is smallest).
+    u_floor: below it the drag is too small to matter, k u_floor^3 t_h / g = Q_U THETA_ACC tol_p (the
+    velocity drag can change over the time u/g around the slowest point, times the lever t_h, a scale
+    that Q_U calibrates), k the drag factor |a + g e_z| / |u|^2 here; without drag, no limit."""
+    wx, wy = wind_at(m, regime[1], knots[k, X + 2] + m.vent_altitude)
+    ux = knots[k, V] - wx
+    uy = knots[k, V + 1] - wy
+    uz = knots[k, V + 2]
+    ax = knots[k, A_OUT]
+    ay = knots[k, A_OUT + 1]
+    az = knots[k, A_OUT + 2]
+    u2 = (ux * ux + uy * uy) + uz * uz
+    drag = _norm3(ax, ay, az + m.gravity)
+    a = _norm3(ax, ay, az)
+    if not (drag > 0.0 and u2 > 0.0 and a > 0.0):
+        return math.inf
+    k_drag = drag / u2
+    u_floor = ((Q_U * THETA_ACC) * tol_p * m.gravity / (k_drag * t_h)) ** (1.0 / 3.0)
+    return C_U * (math.sqrt(u2) + u_floor) / a
+
+
+@register_jitable
+def _step_cap(m, regime, knots, k, ground_z, tol_p, t_h):
+    """The longest step from knot ``k``: the drag law's scale, and LAND_SPAN vacuum times to the ground
+    (plus a thousandth of the horizon, so a knot just above the ground still steps): a step far beyond the
+    landing would evaluate the held formulas far outside their regime, where the zone's (r/R)^2 grows
+    without bound and the ISA's temperature turns negative (a NaN the compiled step rejects, an exception
+    in Python)."""
+    h = _drag_scale_step(m, regime, knots, k, tol_p, t_h)
+    h_land = LAND_SPAN * vacuum_time_to_ground(knots[k, X + 2], knots[k, V + 2], ground_z, m.gravity) + 1e-3 * t_h
+    return h_land if h_land < h else h
+
+
+@register_jitable
 def _integrate(m, kb, diameter, x, y, z, vx, vy, vz, ground_z, tol_p, t_h, knots, work):
     """One attempt at the flight with position tolerance ``tol_p`` over horizon ``t_h``.
     Returns (status, knots used, landing time, accumulated error bound at landing, interpolation
@@ -252,7 +305,10 @@ def _integrate(m, kb, diameter, x, y, z, vx, vy, vz, ground_z, tol_p, t_h, knots
     next_regime = regime
     h_resume = h
     retries = 0
+    h_cap = _step_cap(m, regime, knots, 0, ground_z, tol_p, t_h)
     while True:
+        if h > h_cap:
+            h = h_cap
         if n >= cap:
             return BUFFER_FULL, n, tau, 0.0, 0.0, 0.0, 0.0, evals
         if not h >= H_MIN * (tau if tau > 1.0 else 1.0):
@@ -374,6 +430,7 @@ def _integrate(m, kb, diameter, x, y, z, vx, vy, vz, ground_z, tol_p, t_h, knots
             work[0, c] = knots[n - 1, V + c]
             work[0, 3 + c] = knots[n - 1, A_OUT + c]
         h = h * grow
+        h_cap = _step_cap(m, regime, knots, n - 1, ground_z, tol_p, t_h)
 
 
 @register_jitable
