@@ -167,6 +167,42 @@ def test_hard_single_bombs(name, m, diameter, p, v):
     assert f.status == 0 and err <= 1e-3, name
 
 
+def assert_within_tolerance_all_along(m, diameter, density, p, v, tol):
+    """The flight's dense output within ``tol`` of DOP853's at 400 times, and its landing time within
+    tol / sink (a vertical error at landing shows there, not in the landing point of a steep throw)."""
+    f = flights.integrate(m, diameter, density, p, v, 0.0, tol)
+    t_ref, y_ref, sol = land(m, diameter, density, p, v)
+    ts = np.linspace(0.0, min(t_ref, f.landing_time), 400)
+    got, _ = f.states(ts)
+    assert f.status == 0
+    assert np.max(np.linalg.norm(got - sol.sol(ts)[:3].T, axis=1)) <= tol
+    assert abs(f.landing_time - t_ref) * abs(y_ref[5]) <= tol
+
+
+STEEP = [(d, s, i) for d in (0.5, 2.0) for s in (15.0, 26.0, 40.0) for i in (1.0, 5.0, 15.0)]
+
+
+@pytest.mark.parametrize("diameter, speed, inclination", STEEP)
+def test_steep_light_bombs_stay_within_a_loose_tolerance_all_along(diameter, speed, inclination):
+    """Light bombs thrown nearly vertically from inside a reduced-drag zone, tolerance 1 cm: the slow
+    apex (|u| ~ speed sin(inclination)) is where the drag law varies fastest; a step spanning it once
+    misjudged its error 20-90x (tests/hard_cases: the zone's loose-tolerance bug; 2 of these failed)."""
+    m = build(Air(drag=Drag(reduced_drag_radius=5.0)), G)
+    assert_within_tolerance_all_along(m, diameter, 300.0, (0.5, 0.7, 0.0), launch(speed, 90.0 - inclination, 200.0),
+                                      1e-2)
+
+
+@pytest.mark.parametrize("diameter, density, v", [
+    (0.3972854849294141, 1498.8710340333037, (-1.14241569e-02, 2.56835939e-01, 3.62768133e+01)),
+    (0.5182146437026285, 1345.1488171215024, (0.56091003, 0.17490943, 37.31532652)),
+    (0.47948389848231915, 1476.0162349766968, (-1.68998208, -0.76603893, 27.34657011)),
+])
+def test_table2_steep_throws_within_the_default_tolerance_all_along(diameter, density, v):
+    """Three of Table 2's draws (seed 1), nearly vertical: their error at landing was 1.04-1.49x the
+    default 1 mm tolerance (a landing time late by that over the sink), their landing points within it."""
+    assert_within_tolerance_all_along(STANDARD, diameter, density, (0.0, 0.0, 0.0), v, 1e-3)
+
+
 def test_compiled_and_python_flights_agree_bit_for_bit():
     a = flights.integrate(WINDY, 0.3, ROCK, (0.0, 0.0, 0.0), launch(180.0, 55.0), 0.0, 1e-3, compiled=True)
     b = flights.integrate(WINDY, 0.3, ROCK, (0.0, 0.0, 0.0), launch(180.0, 55.0), 0.0, 1e-3, compiled=False)
