@@ -29,9 +29,11 @@ varies. Drag |u| u (u = v - w) is analytic but at |u| = 0, and along a flight u(
 (complex) singularity |u| / |a| away in time: near the apex of a steep throw, where |u| is the small
 horizontal speed, a step spanning the apex misjudged its error 20-90x (a 2 m pumice at 1 cm tolerance:
 2.3 cm off). So a step spans at most C_U (|u| + u_floor) / |a| from its start, u_floor the speed below
-which drag is too slow to matter (``_drag_scale_step``); on Table 2 this costs 5 % more steps at the
-default tolerance and 13 % at 1 cm (``benchmarks/air_step_control.py``). A step also spans at most
-LAND_SPAN vacuum times to the ground, so no trial stage strays far below it.
+which drag is too slow to matter (``_drag_scale_step``). On Table 2 this takes 4 % more steps at the
+default tolerance (and 3 % fewer evaluations: fewer rejected steps), 11 % more at 1 cm (as many
+evaluations), and the worst true error of 100 flights from 3.8 to 0.36 tolerances at 1 mm, 2.4 to 0.55
+at 1 cm (``benchmarks/results/air_step_control.md``). A step also spans at most LAND_SPAN vacuum times
+to the ground, so no trial stage strays far below it.
 
 Pieces. The right-hand side switches formula at layer, profile, zone and drag-curve bounds
 (``dynamics.py``). A step holds the regime of its start for all its stages; if a stage lands outside
@@ -269,7 +271,8 @@ def _step_cap(m, regime, knots, k, ground_z, tol_p, t_h):
     without bound and the ISA's temperature turns negative (a NaN the compiled step rejects, an exception
     in Python)."""
     h = _drag_scale_step(m, regime, knots, k, tol_p, t_h)
-    h_land = LAND_SPAN * vacuum_time_to_ground(knots[k, X + 2], knots[k, V + 2], ground_z, m.gravity) + 1e-3 * t_h
+    t_vac = vacuum_time_to_ground(knots[k, X + 2], knots[k, V + 2], ground_z, m.gravity)
+    h_land = LAND_SPAN * t_vac + 1e-3 * t_h
     return h_land if h_land < h else h
 
 
@@ -397,6 +400,7 @@ def _integrate(m, kb, diameter, x, y, z, vx, vy, vz, ground_z, tol_p, t_h, knots
                     work[0, 3] = ax
                     work[0, 4] = ay
                     work[0, 5] = az
+                    h_cap = _step_cap(m, regime, knots, n - 1, ground_z, tol_p, t_h)
                     continue
                 s_land_max = lo
         if work[7, 2] < ground_z or s_land_max < 1.0:
