@@ -219,5 +219,8 @@ def test_the_cache_key_covers_what_compiled_code_takes_from_outside_the_package(
                     assert module[0] in python_only or target.resolve() in hashed, (path.name, node.module)
             if isinstance(node, ast.ImportFrom) and node.level == 3 and node.module != "errors":
                 # the DEM's kernels (terrain/); errors: exception classes raised from Python only
-                target = physics.parent.joinpath(*node.module.split(".")).with_suffix(".py")
-                assert target.resolve() in hashed, (path.name, node.module)
+                folder = physics.parent.joinpath(*node.module.split("."))
+                targets = ([folder / f"{a.name}.py" for a in node.names] if folder.is_dir()  # from ...terrain import x
+                           else [folder.with_suffix(".py")])
+                for target in targets:
+                    assert target.resolve() in hashed, (path.name, node.module)
