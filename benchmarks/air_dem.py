@@ -4,8 +4,8 @@ The scenes: ``stromboli_table2`` and ``stromboli_dem`` (Table 2 from the synthet
 both with ``air: {}`` (sphere drag, ISA, no wind) and the same atmosphere (the flat scene's vent put at
 the DEM's vent altitude, which the DEM scene takes by default), seed 1. The runs alternate in one loop
 so that both see the same machine load (the first round untimed, then medians of ``--repeat``); a
-vacuum pair gives the reference ratio, and a drag pair whose slots hold 4,096 knots from the start
-(``CompiledEngine.slot``) shows what the reruns with larger slots cost (docs/air.md, "On a DEM").
+vacuum pair gives the reference ratio; the knot pool's rows used and its size (``CompiledEngine.pool_rows``:
+a run that fills it runs again) are reported per run (docs/air.md, "On a DEM").
 
     .venv/bin/python benchmarks/air_dem.py              # writes benchmarks/results/air_dem.{json,md}
     .venv/bin/python benchmarks/air_dem.py --repeat 3 --out /tmp/air_dem
@@ -38,27 +38,23 @@ def scenes() -> dict:
             "drag, flat ground": apply_overrides(flat, air), "drag, DEM": apply_overrides(dem, air)}
 
 
-SLOT = 4096  # knots per bomb that Table 2 on the DEM ends up with (its 0.08 mm bombs)
-
-
 def engine_runs(cases: dict, repeat: int) -> dict:
-    """Median wall time of the whole compiled run (sampling excluded) per (scene, first slot), alternated."""
+    """Median wall time of the whole compiled run (sampling excluded) per scene, alternated."""
     from ballistic_sim.physics.compiled import CompiledEngine
 
-    prepared = {name: (sample(s, 1), EngineConfig.from_scene(s), slot) for name, (s, slot) in cases.items()}
+    prepared = {name: (sample(s, 1), EngineConfig.from_scene(s)) for name, s in cases.items()}
     times = {name: [] for name in cases}
-    slots = {}
+    pools = {}
     for k in range(repeat + 1):  # the first round compiles / loads the cache: untimed
-        for name, (init, config, slot) in prepared.items():
+        for name, (init, config) in prepared.items():
             engine = CompiledEngine(init, config, "none")
-            engine.slot = slot
             t = time.perf_counter()
             engine.run()
             if k:
                 times[name].append(time.perf_counter() - t)
-            slots[name] = engine.slot
-    return {name: {"median_s": statistics.median(ts), "times_s": ts, "last_slot": slots[name]}
-            for name, ts in times.items()}
+            used = int(engine.flight.tally[5]) if engine.pool_rows else 0  # drag.TOP
+            pools[name] = {"pool_rows": engine.pool_rows, "pool_rows_used": used}
+    return {name: {"median_s": statistics.median(ts), "times_s": ts, **pools[name]} for name, ts in times.items()}
 
 
 def main() -> None:
@@ -67,14 +63,11 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks" / "results" / "air_dem")
     args = ap.parse_args()
     s = scenes()
-    cases = {name: (scene, 0) for name, scene in s.items()}
-    cases.update({f"{name}, slots of {SLOT}": (s[name], SLOT) for name in ("drag, flat ground", "drag, DEM")})
-    runs = engine_runs(cases, args.repeat)
+    runs = engine_runs(s, args.repeat)
     floor = EngineConfig.from_scene(s["drag, DEM"]).flight_for(sample(s["drag, DEM"], 1)).ground_z
     ms = {name: r["median_s"] * 1e3 for name, r in runs.items()}
     drag, vac = ms["drag, DEM"] / ms["drag, flat ground"], ms["vacuum, DEM"] / ms["vacuum, flat ground"]
-    big = ms[f"drag, DEM, slots of {SLOT}"] / ms[f"drag, flat ground, slots of {SLOT}"]
-    result = {"runs": runs, "ratio_drag": drag, "ratio_vacuum": vac, "ratio_drag_big_slots": big, "floor_m": floor,
+    result = {"runs": runs, "ratio_drag": drag, "ratio_vacuum": vac, "floor_m": floor,
               "repeat": args.repeat,
               "machine": platform.processor() or platform.machine(), "python": platform.python_version()}
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -83,10 +76,9 @@ def main() -> None:
              f"(`benchmarks/air_dem.py`; the DEM's own floor, the sea, {-floor:.1f} m under the vent):", "",
              "| flight | flat ground (ms) | DEM (ms) | DEM / flat |", "|---|---:|---:|---:|",
              f"| vacuum | {ms['vacuum, flat ground']:.1f} | {ms['vacuum, DEM']:.1f} | {vac:.2f} |",
-             f"| drag | {ms['drag, flat ground']:.1f} | {ms['drag, DEM']:.1f} | {drag:.2f} |",
-             f"| drag, slots of {SLOT} knots from the start | {ms[f'drag, flat ground, slots of {SLOT}']:.1f} | "
-             f"{ms[f'drag, DEM, slots of {SLOT}']:.1f} | {big:.2f} |", "",
-             "Slots the runs ended with: " + ", ".join(f"{name} {r['last_slot']}" for name, r in runs.items()) + "."]
+             f"| drag | {ms['drag, flat ground']:.1f} | {ms['drag, DEM']:.1f} | {drag:.2f} |", "",
+             "Knot pool rows used / allocated: " + ", ".join(
+                 f"{name} {r['pool_rows_used']} / {r['pool_rows']}" for name, r in runs.items() if r["pool_rows"]) + "."]
     args.out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -1,6 +1,6 @@
 """Drag in the compiled engine: the reference engine's events bit for bit (it has no filter: every pair
 is searched) with all pairs and with cells (whose lines only bound drag flights: envelope events), a
-filter that never drops a contact, slots that grow."""
+filter that never drops a contact, a knot pool that grows."""
 from __future__ import annotations
 
 import numpy as np
@@ -61,13 +61,18 @@ def test_compiled_drag_passes_the_audit_and_collisions_off(broadphase):
     assert_same_tables(off_ref.deposits, off.deposits) and off.summary["collisions"] == 0
 
 
-def test_a_flight_longer_than_its_slot_runs_again_with_larger_slots(monkeypatch):
+def test_a_run_that_fills_the_knot_pool_runs_again_with_a_larger_one(monkeypatch):
     s = scene(AIRS["sphere"], ["vent.offset_sigma=1.5"])
-    normal = simulate_compiled(s)
-    monkeypatch.setattr(compiled_drag, "SLOT", 2)
-    small = simulate_compiled(s)
-    assert_same_tables(normal.deposits, small.deposits)
-    assert_same_tables(normal.collisions, small.collisions)
+    init, config = sample(s, s.seed), EngineConfig.from_scene(s)
+    normal = CompiledEngine(init, config, "cells").run()
+    monkeypatch.setattr(compiled_drag, "POOL_PER_BOMB", 0)
+    monkeypatch.setattr(compiled_drag, "POOL_BASE", 8)  # 8, 32, 128, ... rows: several runs again
+    engine = CompiledEngine(init, config, "cells")
+    small = engine.run()
+    assert 8 < engine.pool_rows < 4 * int(engine.flight.tally[compiled_drag.TOP]) + 4
+    assert len(normal.collision_rows) > 5
+    assert np.array_equal(small.collision_rows, normal.collision_rows)
+    assert np.array_equal(small.landing, normal.landing)
 
 
 def test_drag_chooses_cells_and_they_find_what_all_pairs_find():

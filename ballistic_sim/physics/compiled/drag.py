@@ -3,7 +3,9 @@
 The compiled engine always advances a bomb from its current anchor (the state of its last event), so a
 bomb needs one flight at a time: ``DragFlights`` keeps, per bomb, the dense output of the flight from
 its current anchor (the knots, ``physics/air/hermite.py``), the anchor it was flown from and its landing
-time. Any kernel handed an anchor that is not the stored one flies it (``flown``): a bomb's first
+time. Knots live in one pool: each new flight is written at its top, whatever its length (a bomb at
+terminal speed may need hundreds of steps, a Table 2 bomb ~8), and a bomb's old flights are left
+behind (a run flies ~1.6 flights per bomb). Any kernel handed an anchor that is not the stored one flies it (``flown``): a bomb's first
 question after a burst or a collision (its landing, ``handlers.schedule_deposit``) flies its new
 trajectory, so nothing in the event loop knows about flights. Each anchor is flown exactly as the
 Python model flies it (``needs_drag``, then ``air.flight.fly`` or the exact parabola as a one-step
@@ -26,9 +28,9 @@ parabola through its *line state* (its anchor, or where it was last relined), wh
 ``skin`` of until ``line_ends`` (acc d^2/2 = skin, acc its flight's largest bound from that state's step
 to the landing); there the engine relines it (``reline``) from its true state.
 
-Failures cannot raise inside the loop: a flight that needs more knots than a bomb's slot holds or
-whose step size underflows is recorded in ``status`` (and the bomb lands at once, so the run ends
-quickly); the engine then runs again with larger slots, or raises ``FlightError`` as the Python model.
+Failures cannot raise inside the loop: a flight that needs more knots than the pool has left or whose
+step size underflows is recorded in ``tally`` (and the bomb lands at once); the engine then runs again
+with a pool 4x larger, or raises ``FlightError`` as the Python model.
 """
 from __future__ import annotations
 
@@ -47,8 +49,11 @@ from ..ground import FlatGround
 from . import models, parabola
 from .kernels import FLAT, INLINE
 
-DRAG, PARABOLA, STATUS, FAILED = 0, 1, 2, 3  # tally: flights each way, the first failure and its bomb
-SLOT = 64  # knots per bomb at first (Table 2 at 1e-3 m needs ~10-30); a run that needs more is run again
+# tally: flights each way, the first failure, its bomb and the pool's free rows then; the pool's top
+DRAG, PARABOLA, STATUS, FAILED, FAILED_ROOM, TOP = 0, 1, 2, 3, 4, 5
+# The knot pool at first: rows per bomb and more (Table 2 at 1e-3 m flies ~12 knots per bomb, collisions
+# included, one micro-bomb at its terminal speed a few hundred); a run that fills it is run again with 4x.
+POOL_PER_BOMB, POOL_BASE = 16, 1 << 16
 WINDOWS = (0.125, 0.25, 0.5, 1.0)  # contact_possible: ends of its windows, as fractions of the horizon
 ROUNDING = 1e-9  # contact_possible's relative margin for the rounding of states and distances
 
@@ -63,42 +68,63 @@ class DragFlights(NamedTuple):
     skin: float  # m: how far a bomb may stray from its cells' line before it is relined (cells only)
     diameter: np.ndarray  # (N,)
     density: np.ndarray  # (N,)
-    knots: np.ndarray  # (N, slot, hermite.WIDTH): each bomb's flight from its current anchor
+    knots: np.ndarray  # (rows, hermite.WIDTH): the knot pool; bomb i's current flight is rows start[i] +
+    start: np.ndarray  # (N,) [0, count[i]) (flights are appended at the top; the last row is a failed one's)
     count: np.ndarray  # (N,) knots used
     anchor: np.ndarray  # (N, 6): the anchor each flight was flown from (NaN: none yet)
     landing: np.ndarray  # (N,) landing time after the anchor
     acc: np.ndarray  # (N,) the flight's bound on |x'' + g e_z| (contact_possible)
-    step_acc: np.ndarray  # (N, slot): the same bound, step by step
-    later_acc: np.ndarray  # (N, slot): its largest from each step to the landing
+    step_acc: np.ndarray  # (rows,): the same bound, step by step (the pool's rows)
+    later_acc: np.ndarray  # (rows,): its largest from each step to the landing
     memo: np.ndarray  # (N, 7): the last state ``advance`` gave out and its time on the flight
     line: np.ndarray  # (N, 7): the time on the flight and the state its cells' line starts from
     work: np.ndarray  # the integrator's work array
     cwork: np.ndarray  # the contact search's
-    tally: np.ndarray  # int64: DRAG, PARABOLA, STATUS, FAILED
+    tally: np.ndarray  # int64: DRAG, PARABOLA, STATUS, FAILED, FAILED_ROOM, TOP
 
     @classmethod
-    def of(cls, drag, slot: int = SLOT, skin: float = 0.0) -> "DragFlights":
+    def of(cls, drag, rows: int = 0, skin: float = 0.0) -> "DragFlights":
         """Storage for a run of the Python model ``drag`` (a ``flight.drag.Drag``: its air, tolerance,
-        ground and bombs) with ``slot`` knots per bomb and the cells' ``skin``."""
+        ground and bombs) with a pool of ``rows`` knots (0: ``pool_rows``) and the cells' ``skin``."""
         n = len(drag.diameter)
+        rows = rows or pool_rows(n)
         return cls(drag.gravity, drag.air, drag.tolerance, drag.ground_z, float(skin), drag.diameter, drag.density,
-                   np.zeros((n, slot, WIDTH)), np.zeros(n, np.int64), np.full((n, 6), np.nan), np.zeros(n),
-                   np.zeros(n), np.zeros((n, slot)), np.zeros((n, slot)), np.full((n, 7), np.nan),
-                   np.full((n, 7), np.nan), np.empty(WORK_SHAPE),
-                   np.empty(contact.WORK_SHAPE),
-                   np.array([0, 0, 0, -1], np.int64))
+                   np.zeros((rows, WIDTH)), np.zeros(n, np.int64), np.zeros(n, np.int64), np.full((n, 6), np.nan),
+                   np.zeros(n), np.zeros(n), np.zeros(rows), np.zeros(rows), np.full((n, 7), np.nan),
+                   np.full((n, 7), np.nan), np.empty(WORK_SHAPE), np.empty(contact.WORK_SHAPE),
+                   np.array([0, 0, 0, -1, 0, 0], np.int64))
 
     def counts(self) -> dict:
         return {"flights_drag": int(self.tally[DRAG]), "flights_parabola": int(self.tally[PARABOLA])}
 
 
+def pool_rows(n: int) -> int:
+    """The knot pool a run of ``n`` bombs starts with."""
+    return POOL_PER_BOMB * n + POOL_BASE
+
+
+@njit(**INLINE)
+def _room(f):
+    """Where the next flight is written: the pool's free rows (its last row kept for a failed flight)."""
+    return f.knots[f.tally[TOP]:f.knots.shape[0] - 1]
+
+
+@njit(**INLINE)
+def _knots(f, i):
+    """Bomb i's current flight: its rows of the pool."""
+    return f.knots[f.start[i]:f.start[i] + f.count[i]]
+
+
 @njit(**FLAT)
 def _vacuum_flight(f, i, s):
-    """``flight.drag.vacuum_flight``: the exact parabola from ``s`` to the ground, one step."""
-    k = f.knots[i]
+    """``flight.drag.vacuum_flight``: the exact parabola from ``s`` to the ground, one step, written at
+    the pool's top: (status, knots, landing time)."""
+    k = _room(f)
     tau = parabola.time_to_ground(s[2], s[5], f.ground_z, f.gravity)
     end = parabola.advance(f, i, s, tau)
     rows = 2 if tau > 0.0 else 1
+    if k.shape[0] < rows:
+        return BUFFER_FULL, 0, 0.0
     for r in range(rows):
         for c in range(WIDTH):
             k[r, c] = 0.0
@@ -109,7 +135,7 @@ def _vacuum_flight(f, i, s):
             k[r, V + c] = q[3 + c]
         k[r, A_OUT + 2] = -f.gravity
         k[r, A_IN + 2] = -f.gravity
-    return rows, tau
+    return 0, rows, tau  # OK
 
 
 @njit(**FLAT)
@@ -159,38 +185,41 @@ def _fly(f, i, s):
     d, rho = f.diameter[i], f.density[i]
     if needs_drag(f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance):
         status, n, tau, bound, evals = fly(f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance,
-                                           f.knots[i], f.work)
-        if status == BUFFER_FULL or status == STEP_UNDERFLOW:
-            n, tau = _failed(f, i, s, status)
+                                           _room(f), f.work)
         f.tally[DRAG] += 1
     else:
-        n, tau = _vacuum_flight(f, i, s)
+        status, n, tau = _vacuum_flight(f, i, s)
         f.tally[PARABOLA] += 1
-    _keep(f, i, s, n, tau)
+    return _keep(f, i, s, status, n, tau)
 
 
 @njit(**FLAT)
-def _failed(f, i, s, status):
-    """A flight the integrator could not complete: recorded, and it lands at once (the run ends soon and
-    is run again with larger slots, or refused). Returns (knots, landing time) of that one-knot flight."""
-    if f.tally[STATUS] == 0:
-        f.tally[STATUS], f.tally[FAILED] = status, i
-    for c in range(3):
-        f.knots[i, 0, X + c] = s[c]
-        f.knots[i, 0, V + c] = s[3 + c]
-    return 1, 0.0
-
-
-@njit(**FLAT)
-def _keep(f, i, s, n, tau):
-    """Bomb i's slot now holds the ``n`` knots of the flight from anchor ``s``, landing ``tau`` after it."""
-    f.count[i], f.landing[i] = n, tau
-    f.acc[i] = _deviation_rates(f.knots[i], n, f.gravity, f.step_acc[i], f.later_acc[i])
+def _keep(f, i, s, status, n, tau):
+    """Bomb i's flight from anchor ``s`` is the ``n`` knots just written at the pool's top, landing ``tau``
+    after it; a flight the integrator could not complete (``status``) is recorded instead, and lands at
+    once from the pool's last row (the run ends soon and is run again with a larger pool, or refused).
+    Returns False for such a flight."""
+    at = f.tally[TOP]
+    ok = not (status == BUFFER_FULL or status == STEP_UNDERFLOW)
+    if ok:
+        f.tally[TOP] = at + n
+    else:
+        if f.tally[STATUS] == 0:
+            f.tally[STATUS], f.tally[FAILED], f.tally[FAILED_ROOM] = status, i, f.knots.shape[0] - 1 - at
+        at, n, tau = f.knots.shape[0] - 1, 1, 0.0
+        for c in range(WIDTH):
+            f.knots[at, c] = 0.0
+        for c in range(3):
+            f.knots[at, X + c] = s[c]
+            f.knots[at, V + c] = s[3 + c]
+    f.start[i], f.count[i], f.landing[i] = at, n, tau
+    f.acc[i] = _deviation_rates(f.knots[at:at + n], n, f.gravity, f.step_acc[at:at + n], f.later_acc[at:at + n])
     f.memo[i, 6] = math.nan
     f.line[i, 0] = 0.0
     for c in range(6):
         f.anchor[i, c] = s[c]
         f.line[i, 1 + c] = s[c]
+    return ok
 
 
 # -- the flight-model interface (models.py) -------------------------------------------------------
@@ -199,7 +228,7 @@ def advance(flight, i, s, dt):
     flown(flight, i, s)
     m = flight.memo
     if m[i, 6] != dt:  # every partner is advanced to the same instant for each bomb of a burst
-        x = hermite.state_at(flight.knots[i], flight.count[i], dt)
+        x = hermite.state_at(_knots(flight, i), flight.count[i], dt)
         for c in range(6):
             m[i, c] = x[c]
         m[i, 6] = dt
@@ -234,7 +263,7 @@ def contact_time(flight, i, si, ei, j, sj, ej, sigma, horizon):
 @njit(**INLINE)
 def _search(flight, i, ei, j, ej, sigma, horizon):
     end = ei + _shared_end(flight, i, ei, j, ej, horizon)
-    return contact.contact_time(flight.knots[i], flight.count[i], flight.knots[j], flight.count[j], ei - ej, ei, end,
+    return contact.contact_time(_knots(flight, i), flight.count[i], _knots(flight, j), flight.count[j], ei - ej, ei, end,
                                 sigma, flight.cwork)
 
 
@@ -328,8 +357,11 @@ def contact_possible(flight, i, si, ei, j, sj, ej, sigma, horizon):
     if _apart(si[0] - sj[0], si[1] - sj[1], si[2] - sj[2], si[3] - sj[3], si[4] - sj[4], si[5] - sj[5], sigma,
               0.0, 0.0, 0.5 * (flight.acc[i] + flight.acc[j]), h):
         return False
-    return _stepwise_possible(flight.knots[i], flight.count[i], flight.step_acc[i], flight.later_acc[i], ei,
-                              flight.knots[j], flight.count[j], flight.step_acc[j], flight.later_acc[j], ej, sigma,
+    si_, sj_ = flight.start[i], flight.start[j]
+    ni, nj = flight.count[i], flight.count[j]
+    return _stepwise_possible(flight.knots[si_:si_ + ni], ni, flight.step_acc[si_:si_ + ni],
+                              flight.later_acc[si_:si_ + ni], ei, flight.knots[sj_:sj_ + nj], nj,
+                              flight.step_acc[sj_:sj_ + nj], flight.later_acc[sj_:sj_ + nj], ej, sigma,
                               h, flight.gravity)
 
 
@@ -356,8 +388,8 @@ def line_ends(flight, i, s):
     ``step_acc`` from that state's step to the landing, reaches the skin."""
     flown(flight, i, s)
     e = flight.line[i, 0]
-    k, _ = hermite.step_at(flight.knots[i], flight.count[i], e)
-    a = flight.later_acc[i, k] if flight.count[i] > 1 else 0.0
+    k, _ = hermite.step_at(_knots(flight, i), flight.count[i], e)
+    a = flight.later_acc[flight.start[i] + k] if flight.count[i] > 1 else 0.0
     return e + math.sqrt(2.0 * flight.skin / a) if a > 0.0 else math.inf
 
 
@@ -391,23 +423,21 @@ def _land_on_dem(f, g, i, s):
     new = not _is_anchor(f.anchor, i, s)
     if not needs_drag(f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance):  # the exact parabola
         if new:
-            n, tau_end = _vacuum_flight(f, i, s)
+            status, n, tau_end = _vacuum_flight(f, i, s)
             f.tally[PARABOLA] += 1
-            _keep(f, i, s, n, tau_end)
+            _keep(f, i, s, status, n, tau_end)
         tau, ci, cj, kind = land(g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy, g.fall_z, x, y, z, vx, vy, vz,
                                  f.gravity)
     elif new:
         status, n, tau_end, tau, ci, cj, kind, bound, evals = flight_landing.fly_onto(
             f.air, d, rho, x, y, z, vx, vy, vz, f.ground_z, f.tolerance, g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy,
-            g.fall_z, f.knots[i], f.work)
-        if status == BUFFER_FULL or status == STEP_UNDERFLOW:
-            n, tau_end = _failed(f, i, s, status)
-            tau = 0.0
+            g.fall_z, _room(f), f.work)
         f.tally[DRAG] += 1
-        _keep(f, i, s, n, tau_end)
+        if not _keep(f, i, s, status, n, tau_end):
+            tau = 0.0
     else:  # asked again: the same search on the same flight
         found, tau, ci, cj, kind, k, sk = flight_landing.contact(
-            g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy, g.fall_z, f.knots[i], f.count[i], f.landing[i],
+            g.heights, g.tile_top, g.x0, g.y0, g.dx, g.dy, g.fall_z, _knots(f, i), f.count[i], f.landing[i],
             flight_landing.RESOLUTION * f.tolerance)
     return tau, encode(ci, cj, kind, g.heights.shape[1] - 1)
 

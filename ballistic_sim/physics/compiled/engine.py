@@ -86,7 +86,7 @@ class CompiledEngine:
         self.config = config
         self.model = config.flight_for(initial)  # the Python flight model (drag: per-bomb parameters)
         self.flight = self.model  # the compiled one, once run() has run
-        self.slot = 0  # drag: knots per bomb (0: drag.SLOT; run() enlarges it if a flight needs more)
+        self.pool_rows = 0  # drag: rows of the knot pool (0: drag.pool_rows; run() enlarges it when it fills)
         if broadphase == "auto":  # drag: cells at any size (a pair test costs ~100x the parabola's)
             crowded = config.air is not None or peak_airborne(initial, config) > AUTO_CELLS_AIRBORNE
             broadphase = "cells" if config.collisions and crowded else "none"
@@ -133,8 +133,8 @@ class CompiledEngine:
             status, t_storm, S = self._attempt(capacity)
             if status == loop.OVERFLOW:
                 capacity *= 2
-            elif self._flights_failed(S.flight):  # a drag flight needed more knots than its slot
-                self.slot *= 8
+            elif self._flights_failed(S.flight):  # the drag flights filled the knot pool
+                self.pool_rows *= 4
             else:
                 break
         self.flight = S.flight
@@ -189,12 +189,12 @@ class CompiledEngine:
             return self.model
         from . import drag
 
-        self.slot = self.slot or drag.SLOT
-        return drag.DragFlights.of(self.model, self.slot, self.skin)
+        self.pool_rows = self.pool_rows or drag.pool_rows(len(self.initial))
+        return drag.DragFlights.of(self.model, self.pool_rows, self.skin)
 
     def _flights_failed(self, flight) -> bool:
-        """True if a drag flight outgrew its slot (run again with larger ones); raises as the Python model
-        for a flight that cannot be integrated."""
+        """True if the drag flights filled the knot pool (run again with a larger one); raises as the
+        Python model for a flight that cannot be integrated (or needs more than MAX_CAPACITY knots)."""
         if isinstance(flight, Parabola):
             return False
         from ..air.flights import MAX_CAPACITY, FlightError
@@ -204,7 +204,7 @@ class CompiledEngine:
         if status == 0:
             return False
         full = status == drag.BUFFER_FULL
-        if full and self.slot < MAX_CAPACITY:
+        if full and int(flight.tally[drag.FAILED_ROOM]) < MAX_CAPACITY:
             return True
         why = f"flight needs more than {MAX_CAPACITY} steps" if full else "step size underflow"
         raise FlightError(f"bomb {i}: {why}")
