@@ -40,7 +40,7 @@ def scenes() -> dict:
 
 def engine_runs(cases: dict, repeat: int) -> dict:
     """Median wall time of the whole compiled run (sampling excluded) per scene, alternated."""
-    from ballistic_sim.physics.compiled import CompiledEngine
+    from ballistic_sim.physics.compiled import CompiledEngine, drag
 
     prepared = {name: (sample(s, 1), EngineConfig.from_scene(s)) for name, s in cases.items()}
     times = {name: [] for name in cases}
@@ -52,7 +52,7 @@ def engine_runs(cases: dict, repeat: int) -> dict:
             engine.run()
             if k:
                 times[name].append(time.perf_counter() - t)
-            used = int(engine.flight.tally[5]) if engine.pool_rows else 0  # drag.TOP
+            used = int(engine.flight.tally[drag.TOP]) if engine.pool_rows else 0
             pools[name] = {"pool_rows": engine.pool_rows, "pool_rows_used": used}
     return {name: {"median_s": statistics.median(ts), "times_s": ts, **pools[name]} for name, ts in times.items()}
 

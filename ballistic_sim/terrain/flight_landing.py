@@ -45,7 +45,8 @@ from numba import njit
 from numba.extending import register_jitable
 
 from ..physics.air import hermite
-from ..physics.air.flight import BUFFER_FULL, COT_MAX, STEP_UNDERFLOW, fly
+from ..physics.air.flight import (BUFFER_FULL, COT_MAX, ROOT_ITERATIONS, ROOT_WIDTH, STEP_UNDERFLOW, fly,
+                                  illinois_keep, illinois_point)
 from ..physics.air.hermite import T, V, X
 from .landing import IN_HOLE, OFF_DEM, ON_DEM, TILE, WALL_X, WALL_Y, land, patch_height, patch_terms
 
@@ -56,8 +57,6 @@ RESOLUTION = 1e-3  # of the tolerance: the size of the intervals in which the sw
 EXCLUDE_MARGIN = 1e-9  # m: the hull test's allowance for the rounding of control points and heights
 EXACT_CELLS = 16  # a box over more cells than this is bounded by its tiles' highest nodes
 MIN_WIDTH = 1e-15  # step time: the sweep never halves below it
-ROOT_ITERATIONS = 100
-ROOT_WIDTH = 1e-15
 REFITS = 3  # flights flown again at most for an oblique contact
 REFIT_MARGIN = 1.1  # the tolerance of a refit is this much below the one the contact asked for
 REGION_MARGIN = 0.5  # of the vacuum landing's distance: how far around it a first floor looks
@@ -187,24 +186,9 @@ def _narrow(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, lo, f_lo, hi, f_hi):
     for _ in range(ROOT_ITERATIONS):
         if hi - lo <= ROOT_WIDTH:
             break
-        s = 0.5 * (lo + hi)
-        if f_lo != f_hi:
-            t = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-            if lo < t and t < hi:
-                s = t
+        s = illinois_point(lo, f_lo, hi, f_hi)
         f = _above(heights, x0, y0, dx, dy, fall_z, cx, cy, cz, s)[0]
-        if f > 0.0:
-            lo = s
-            f_lo = f
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-        else:
-            hi = s
-            f_hi = f
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
+        lo, f_lo, hi, f_hi, side = illinois_keep(lo, f_lo, hi, f_hi, side, s, f, f > 0.0)
     return lo, hi
 
 

@@ -175,27 +175,42 @@ def _root(kind, m, kb, diameter, regime, knots, k, ground_z, lo, f_lo, hi, f_hi)
     for _ in range(ROOT_ITERATIONS):
         if hi - lo <= ROOT_WIDTH:
             break
-        s = 0.5 * (lo + hi)
-        if f_lo != f_hi:
-            t = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-            if lo < t and t < hi:
-                s = t
+        s = illinois_point(lo, f_lo, hi, f_hi)
         f = _along(kind, m, kb, diameter, regime, knots, k, s, ground_z)
         # A zero margin is inside at a segment's lower bound and outside at its upper one: it stays on the
         # lo side, so that hi is strictly outside (its regime differs) and lo the last point not beyond.
-        if f >= 0.0:
-            lo = s
-            f_lo = f
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-        else:
-            hi = s
-            f_hi = f
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
+        lo, f_lo, hi, f_hi, side = illinois_keep(lo, f_lo, hi, f_hi, side, s, f, f >= 0.0)
     return lo, hi
+
+
+@register_jitable
+def illinois_point(lo, f_lo, hi, f_hi):
+    """The Illinois method's next trial in [lo, hi]: the secant's root, or the midpoint if it falls outside."""
+    s = 0.5 * (lo + hi)
+    if f_lo != f_hi:
+        t = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        if lo < t and t < hi:
+            s = t
+    return s
+
+
+@register_jitable
+def illinois_keep(lo, f_lo, hi, f_hi, side, s, f, to_lo):
+    """The bracket after the trial ``(s, f)``: s replaces lo if ``to_lo``, else hi; the value kept at the
+    other end is halved when the same end moves twice in a row (``side``: the end that moved last)."""
+    if to_lo:
+        lo = s
+        f_lo = f
+        if side == -1:
+            f_hi *= 0.5
+        side = -1
+    else:
+        hi = s
+        f_hi = f
+        if side == 1:
+            f_lo *= 0.5
+        side = 1
+    return lo, f_lo, hi, f_hi, side
 
 
 @register_jitable

@@ -13,14 +13,16 @@ Broad phases:
 - ``"auto"`` (the default): cells when the scene would have more than ``AUTO_CELLS_AIRBORNE`` bombs
   in the air at once without collisions (``peak_airborne``), else all pairs — all pairs costs about
   4-5 ns per airborne bomb and event, cells 25-70 us an event whatever the number airborne
-  (``make bench``: all pairs 2.3x faster at a peak of 4,000 airborne, cells 1.25x faster at 16,000).
+  (``make bench``: all pairs 2.3x faster at a peak of 4,000 airborne, cells 1.25x faster at 16,000);
+  always cells under drag (its pair test is a filter of ~1 us: 2.6x faster on Table 2).
   Both give the same records, so the choice changes only the speed.
 
 Cell size (cells): ``cell_size`` fixes it (cubic); by default it starts at ``CELL_FACTOR`` times the
-scene's largest diameter and adapts at each frame rebuild to the crossings and pair tests counted
+*reach*, the scene's largest diameter (under drag plus twice the skin, ``SKIN_FACTOR`` of it: how far a
+bomb may stray from its cells' line before an envelope event relines it, cells.py), and adapts at each frame rebuild to the crossings and pair tests counted
 since the last one (cells.adapt_cells: fewer crossings or fewer pair tests, whichever costs more; tall
 cells where bombs cross z faces more often), within ``[1 + CELL_MARGIN, CELL_MAX_FACTOR]`` times the
-largest diameter (the margin keeps contacts clear of rounding in crossing times); a dense burst
+reach (the margin keeps contacts clear of rounding in crossing times); a dense burst
 triggers a rebuild early (cells.too_coarse). Frame reference time: rebuilt every ``reframe_interval``
 s (default ``sqrt(3 cell_z / g)``, following cell_z, which balances the rebuild cost against the extra
 crossings of an aging frame, see loop.py).
@@ -32,7 +34,9 @@ anchors 88 B (all pairs only), the event heap 88 B a slot (64 B row, 16 B key, 8
 least 4 slots per bomb (deposit, crossing, pending contacts, outdated rows not yet popped); when it is
 3/4 full, the outdated rows are purged (loop.purge) and it doubles only if still over half full. The
 event log is 9 B an event (~3 a bomb). Each collision adds a 248-byte row
-(29 floats, 2 ids), in buffers grown in place by a quarter (no copy: realloc remaps pages).
+(29 floats, 2 ids), in buffers grown in place by a quarter (no copy: realloc remaps pages). Drag adds
+~0.2 kB per bomb (anchor, line, memo, bounds) and the knot pool, 120 B a knot flown (13 floats and two
+bounds), 16 knots a bomb at first (Table 2 flies ~12).
 """
 from __future__ import annotations
 
@@ -56,7 +60,7 @@ BROADPHASES = ("auto", "cells", "none")
 AUTO_CELLS_AIRBORNE = 12_000  # "auto": the cells' break-even peak of bombs in the air (see the docstring)
 CELL_FACTOR = 2.0
 CELL_MARGIN = 1e-3
-CELL_MAX_FACTOR = 8.0  # adaptive cells (cells.adapt_cells) stay within [d_max (1 + CELL_MARGIN), this x d_max]
+CELL_MAX_FACTOR = 8.0  # adaptive cells (cells.adapt_cells) stay within [reach (1 + CELL_MARGIN), this x reach]
 SKIN_FACTOR = 0.25  # drag with cells: the skin, times d_max (cells and the envelope events, see cells.py)
 HEAP_ROWS = 4  # initial heap slots per particle (it grows while running, see queue.py)
 
