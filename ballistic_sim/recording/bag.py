@@ -3,9 +3,10 @@
 Profile `ros2`; one `ros2msg` schema per message type holding the complete definition text; `cdr`
 channels with `offered_qos_profiles` (rosbag2 metadata version 9) and `topic_type_hash`; chunked,
 indexed, with Statistics, summary offsets and CRCs of every chunk, the data section and the summary;
-zstd by default. On close a `completion` record (did the writer write everything: an eruption to its
-end), a `rosbag2` metadata record (what `ros2 bag info` reads) and, from the writers, a `ballistic_sim`
-record (the resolved scene and seed) are written. The file is an `OutputFile` (``io.outputs``): a
+zstd by default; the bytes are those of the mcap library's ``Writer`` (``mcap_writer``: the same records,
+built in bulk, chunks compressed on threads beside the caller's). On close a `completion` record (did
+the writer write everything: an eruption to its end), a `rosbag2` metadata record (what `ros2 bag info`
+reads) and, from the writers, a `ballistic_sim` record (the resolved scene and seed) are written. The file is an `OutputFile` (``io.outputs``): a
 temporary beside the target until its command commits it.
 """
 from __future__ import annotations
@@ -13,15 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import yaml
-from mcap.writer import CompressionType, Writer
-
 from .. import __version__
 from ..io.outputs import OutputError
 from . import COMPLETION_METADATA, COMPRESSIONS, RecordingError
+from .mcap_writer import McapWriter
 from .msgdefs import DefinitionNotFound, full_text
 from .qos import offered_qos_yaml, profile_dict
 
-MCAP_COMPRESSION = dict(zip(COMPRESSIONS, (CompressionType.ZSTD, CompressionType.LZ4, CompressionType.NONE)))
+MCAP_COMPRESSION = dict(zip(COMPRESSIONS, ("zstd", "lz4", "")))  # as the Chunk records name them
 ROSBAG2_METADATA_VERSION = 9
 
 
@@ -48,13 +48,12 @@ class BagWriter:
     """``bag = BagWriter(out); bag.add_topic(...); bag.write(topic, t_ns, data); bag.close(complete, reason)``
     (or ``with BagWriter(out) as bag:``, closed as complete when the block ends without an error)."""
 
-    def __init__(self, out, compression: str = "zstd", chunk_size: int = 1 << 20):
+    def __init__(self, out, compression: str = "zstd", chunk_size: int = 1 << 20, threads: int | None = None):
         if compression not in COMPRESSIONS:
             raise RecordingError(f"unknown compression {compression!r}: choose one of {', '.join(COMPRESSIONS)}")
         self.name = out.target.name
         self._file = out.open()
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=MCAP_COMPRESSION[compression],
-                              enable_data_crcs=True)
+        self._writer = McapWriter(self._file, chunk_size, MCAP_COMPRESSION[compression], threads)
         self.compression = compression
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, _Channel] = {}
@@ -95,7 +94,8 @@ class BagWriter:
         s.end_ns = log_time_ns if s.end_ns is None else max(s.end_ns, log_time_ns)
 
     def add_metadata(self, name: str, data: dict) -> None:
-        """A named MCAP metadata record (string values), written now: a truncated file still has it."""
+        """A named MCAP metadata record (string values), written now, behind the chunks still compressing:
+        a truncated file still has it."""
         self._writer.add_metadata(name, {k: str(v) for k, v in data.items()})
 
     def _rosbag2_metadata(self) -> str:
@@ -127,16 +127,21 @@ class BagWriter:
         for c in self._channels.values():
             self.stats.per_topic[c.topic] = c.count
         end = self.stats.end_ns
-        self.add_metadata(COMPLETION_METADATA, {"complete": "true" if complete else "false", "reason": reason,
-                                                "last_time_s": "" if end is None else repr(end * 1e-9)})
-        self._writer.add_metadata("rosbag2", {"serialized_metadata": self._rosbag2_metadata()})
-        self._writer.finish()
+        try:
+            self.add_metadata(COMPLETION_METADATA, {"complete": "true" if complete else "false", "reason": reason,
+                                                    "last_time_s": "" if end is None else repr(end * 1e-9)})
+            self._writer.add_metadata("rosbag2", {"serialized_metadata": self._rosbag2_metadata()})
+            self._writer.finish()
+        except BaseException:
+            self._writer.abort()
+            raise
         self._file.close()
         return self.stats
 
     def abort(self) -> None:
         """Stop without finishing the file (its command discards it)."""
         self._closed = True
+        self._writer.abort()
         try:
             self._file.close()
         except OutputError:  # the disk that failed the write fails the close too

@@ -1,9 +1,9 @@
 """An eruption written straight to MCAP, without DDS: the eruption node's messages, the same bytes.
 
 Log and publish times are the messages' sim-time stamps (what the recorder writes for the same run),
-so the file replays on /clock time exactly like a recording made through ROS. The messages are
-written behind the stream, on a thread of their own (``write_behind``): chunk compression overlaps with
-encoding the next messages.
+so the file replays on /clock time exactly like a recording made through ROS. The stream's thread
+builds the MCAP records (``mcap_writer``: a few microseconds a message); chunk compression, most of
+the writing, runs on threads beside it, overlapping with encoding the next messages.
 """
 from __future__ import annotations
 
@@ -16,7 +16,6 @@ from ..ros.conversions import to_ns
 from ..ros.stream import EruptionStream, StreamConfig
 from . import RUN_METADATA, run_metadata
 from .bag import BagStats, BagWriter
-from .write_behind import WriteBehind
 
 
 @dataclass
@@ -32,17 +31,11 @@ def record_offline(config: StreamConfig, target, compression: str = "zstd") -> O
     start = time.perf_counter()
     stream = EruptionStream(config)
     with output_file(target, "recording") as out, BagWriter(out, compression) as bag:
-
-        def write(batch: list) -> None:
-            for t, topic, data in batch:
-                if not bag.has_topic(topic.name):  # channels as the recorder makes them: at the first message
-                    bag.add_topic(topic.name, topic.type_name, [topic.qos])
-                if topic is topics.SCENE:
-                    bag.add_metadata(RUN_METADATA, run_metadata(stream.scene_yaml, "offline"))
-                bag.write(topic.name, to_ns(t), data)
-
-        with WriteBehind(write) as behind:
-            for message in stream.messages():
-                behind.put(message, len(message[2]))
+        for t, topic, data in stream.messages():
+            if not bag.has_topic(topic.name):  # channels as the recorder makes them: at the first message
+                bag.add_topic(topic.name, topic.type_name, [topic.qos])
+            if topic is topics.SCENE:
+                bag.add_metadata(RUN_METADATA, run_metadata(stream.scene_yaml, "offline"))
+            bag.write(topic.name, to_ns(t), data)
         bag.close(complete=True, reason="the eruption finished")
     return OfflineResult(stats=bag.stats, wall_time_s=time.perf_counter() - start, counts=dict(stream.counts))
