@@ -4,13 +4,14 @@ Each phase runs on its own, so the differences are the costs: the compiled run (
 whole-eruption run), replaying it as the timeline of events and state ticks, per event (``Timeline``
 over ``SteppedRun``: the trajectory anchors, ``airborne_state`` per tick) and as arrays
 (``physics.replay.ArrayReplay``, what the stream uses), encoding every message (``EruptionStream``:
-wire's CDR bytes, the marker book; batched, and per event as before), the MCAP writer without compression (the
-mcap library's per-message records, CRCs), and each chunk compression (zstd at the level mcap's Writer
-uses, 3, and at others; lz4) over the recording's own chunks. CPU seconds (``process_time``; the
-least disturbed measure on a shared machine), the minimum of ``--repeat`` runs. Last, the recording
-written behind the stream (``WriteBehind``, as ``simulate --mcap`` writes) and in line (each message
-written as it comes), alternating: wall, CPU of all threads, and CPU of the producing thread (the
-critical path when a core is free for the writer), medians.
+wire's CDR bytes, the marker book; batched, and per event as before), the MCAP writer without compression
+(the mcap library's ``Writer``: per-message records, CRCs; and ``recording.mcap_writer``, the same bytes
+built in bulk), and each chunk compression (zstd at the level mcap's Writer uses, 3, and at others;
+lz4) over the recording's own chunks. CPU seconds (``process_time``; the least disturbed measure on a
+shared machine), the minimum of ``--repeat`` runs. Last, the recording with its chunks compressed on a
+thread beside the stream (as ``simulate --mcap`` writes) and on the stream's own thread, alternating:
+wall, CPU of all threads, and CPU of the producing thread (the critical path when a core is free for
+the compression), medians.
 
     .venv/bin/python benchmarks/offline_costs.py [--scene config/stromboli_table2.yaml] [--set KEY=VALUE ...]
         [--repeat 3] [--out FILE]
@@ -40,40 +41,24 @@ def cpu(fn, repeat: int) -> float:
     return best
 
 
-class InLine:
-    """WriteBehind's interface, consuming each item at once on the producer's thread."""
+def threaded_vs_in_line(config, scratch: Path, repeat: int) -> dict:
+    from ballistic_sim.recording import mcap_writer, offline
 
-    def __init__(self, consume):
-        self.consume = consume
-
-    def put(self, item, nbytes: int) -> None:
-        self.consume([item])
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-
-def behind_vs_in_line(config, scratch: Path, repeat: int) -> dict:
-    from ballistic_sim.recording import offline
-    from ballistic_sim.recording.write_behind import WriteBehind
-
-    runs: dict = {"written behind": [], "in line": []}
+    default = mcap_writer.default_threads
+    runs: dict = {f"compressed on {default()} thread(s)": [], "compressed in line": []}
     try:
         for _ in range(repeat):
-            for name, writer in (("written behind", WriteBehind), ("in line", InLine)):
-                offline.WriteBehind = writer
+            for name, threads in zip(runs, (default, lambda: 0)):
+                mcap_writer.default_threads = threads
                 wall, cpu_all, cpu_producer = time.perf_counter(), time.process_time(), time.thread_time()
                 offline.record_offline(config, scratch)
                 runs[name].append({"wall_s": time.perf_counter() - wall, "cpu_s": time.process_time() - cpu_all,
                                    "producer_thread_cpu_s": time.thread_time() - cpu_producer})
     finally:
-        offline.WriteBehind = WriteBehind
+        mcap_writer.default_threads = default
     out = {name: {k: statistics.median(r[k] for r in rs) for k in rs[0]} | {"runs": rs} for name, rs in runs.items()}
     for name, r in out.items():
-        print(f"{name:15s} wall {r['wall_s']:.3f} s, CPU {r['cpu_s']:.3f} s, of it the producer's thread "
+        print(f"{name:26s} wall {r['wall_s']:.3f} s, CPU {r['cpu_s']:.3f} s, of it the producer's thread "
               f"{r['producer_thread_cpu_s']:.3f} s (medians of {repeat})")
     return out
 
@@ -95,6 +80,7 @@ def main() -> None:
     from ballistic_sim.physics.engine import EngineConfig
     from ballistic_sim.physics.replay import ArrayReplay
     from ballistic_sim.physics.timeline import Timeline
+    from ballistic_sim.recording.mcap_writer import McapWriter
     from ballistic_sim.recording.offline import record_offline
     from ballistic_sim.ros.conversions import to_ns
     from ballistic_sim.ros.stream import EruptionStream, StreamConfig
@@ -122,9 +108,10 @@ def main() -> None:
     assert messages == list(EruptionStream(per_event).messages()), "the two paths' messages differ"
     channels = dict.fromkeys(topic.name for _, topic, _ in messages)
 
-    def write(compression) -> io.BytesIO:
+    def write(compression, ours: bool = False) -> io.BytesIO:
         out = io.BytesIO()
-        w = Writer(out, compression=compression, enable_data_crcs=True)
+        w = (McapWriter(out, compression="" if compression is CompressionType.NONE else "zstd", threads=0) if ours
+             else Writer(out, compression=compression, enable_data_crcs=True))
         w.start(profile="ros2", library="bench")
         ids = {name: w.register_channel(name, "cdr", 0) for name in channels}
         for seq, (t, topic, data) in enumerate(messages):
@@ -133,6 +120,7 @@ def main() -> None:
         return out
 
     raw = write(CompressionType.NONE).getvalue()
+    assert raw == write(CompressionType.NONE, ours=True).getvalue(), "mcap_writer's file is not the library's"
     chunks = [raw[i:i + (1 << 20)] for i in range(0, len(raw), 1 << 20)]  # the Writer's 1 MiB chunks, near enough
     results = {"scene": args.scene, "set": args.set, "bombs": len(initial), "messages": len(messages),
                "payload_mb": sum(len(d) for *_, d in messages) / 1e6, "repeat": args.repeat,
@@ -144,13 +132,14 @@ def main() -> None:
     r["stream (replay + encoding)"] = cpu(lambda: [None for _ in EruptionStream(config).messages()], args.repeat)
     r["stream, per event"] = cpu(lambda: [None for _ in EruptionStream(per_event).messages()], args.repeat)
     r["mcap writer, no compression"] = cpu(lambda: write(CompressionType.NONE), args.repeat)
+    r["mcap_writer (bulk records), no compression"] = cpu(lambda: write(CompressionType.NONE, True), args.repeat)
     compressors = {f"zstd level {k}": zstandard.ZstdCompressor(level=k).compress for k in (-1, 1, 3)}
     compressors["lz4"] = lz4.frame.compress
     for name, compress in compressors.items():
         r[f"compression, {name}"] = cpu(lambda: [compress(c) for c in chunks], args.repeat)
         results["compressed_mb"][name] = sum(len(compress(c)) for c in chunks) / 1e6
     r["offline recording, zstd (record_offline)"] = cpu(lambda: record_offline(config, scratch), args.repeat)
-    results["write behind vs in line"] = behind_vs_in_line(config, scratch, args.repeat)
+    results["compression threaded vs in line"] = threaded_vs_in_line(config, scratch, args.repeat)
     scratch.unlink()
     for name, s in r.items():
         print(f"{name:45s} {s:7.3f} s CPU")
