@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import struct
+import threading
 import zlib
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -39,7 +40,16 @@ def compressor(compression: str):
     """``data -> bytes`` exactly as mcap's ``Writer`` compresses a chunk ("zstd", "lz4", "" for none)."""
     if compression == "zstd":
         import zstandard
-        return zstandard.compress
+
+        local = threading.local()
+
+        def compress(data: bytes) -> bytes:
+            # zstandard.compress at its level 3, with a context per thread kept (one per call costs ~10 %)
+            c = getattr(local, "c", None)
+            if c is None:
+                c = local.c = zstandard.ZstdCompressor(level=3)
+            return c.compress(data)
+        return compress
     if compression == "lz4":
         import lz4.frame
         return lz4.frame.compress
