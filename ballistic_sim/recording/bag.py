@@ -82,16 +82,18 @@ class BagWriter:
     def write(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
         ch = self._channels[topic]
         s = self.stats
-        if s.end_ns is not None and log_time_ns < s.end_ns:
+        if s.end_ns is None:
+            s.start_ns = s.end_ns = log_time_ns
+        elif log_time_ns >= s.end_ns:
+            s.end_ns = log_time_ns
+        else:
             s.out_of_order += 1
-        self._writer.add_message(channel_id=ch.id, log_time=log_time_ns, data=data,
-                                 publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-                                 sequence=ch.count)
+            s.start_ns = min(s.start_ns, log_time_ns)
+        self._writer.add_message(ch.id, log_time_ns, data, log_time_ns if publish_time_ns is None else publish_time_ns,
+                                 ch.count)
         ch.count += 1
         s.messages += 1
         s.bytes += len(data)
-        s.start_ns = log_time_ns if s.start_ns is None else min(s.start_ns, log_time_ns)
-        s.end_ns = log_time_ns if s.end_ns is None else max(s.end_ns, log_time_ns)
 
     def add_metadata(self, name: str, data: dict) -> None:
         """A named MCAP metadata record (string values), written now, behind the chunks still compressing:

@@ -31,11 +31,14 @@ def record_offline(config: StreamConfig, target, compression: str = "zstd") -> O
     start = time.perf_counter()
     stream = EruptionStream(config)
     with output_file(target, "recording") as out, BagWriter(out, compression) as bag:
+        last_t = ns = None
         for t, topic, data in stream.messages():
             if not bag.has_topic(topic.name):  # channels as the recorder makes them: at the first message
                 bag.add_topic(topic.name, topic.type_name, [topic.qos])
             if topic is topics.SCENE:
                 bag.add_metadata(RUN_METADATA, run_metadata(stream.scene_yaml, "offline"))
-            bag.write(topic.name, to_ns(t), data)
+            if t != last_t:  # a tick's messages share their stamp
+                last_t, ns = t, to_ns(t)
+            bag.write(topic.name, ns, data)
         bag.close(complete=True, reason="the eruption finished")
     return OfflineResult(stats=bag.stats, wall_time_s=time.perf_counter() - start, counts=dict(stream.counts))
