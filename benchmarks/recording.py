@@ -1,8 +1,10 @@
 """Recording throughput and sizes on one scene (default Table 2), side by side in one invocation:
 
 - offline: `simulate --mcap` (the node's messages written straight to MCAP), per compression: wall
-  time and the CPU time of all the process's threads (what a loaded machine disturbs least), and with
-  `--baseline` whether both trees wrote the same messages (topic, log time, payload bytes);
+  time, the CPU time of all the process's threads (what a loaded machine disturbs least) and of its main
+  thread (the stream's: the critical path where a core is free for the compression), and with
+  `--baseline` whether both trees wrote the same messages (topic, log time, payload bytes) and the
+  same file, byte for byte;
 - recorder: the `eruption` node at full speed (real_time_factor 0, wait_for_subscribers 1) with
   `record --stop-when-finished` beside it over DDS; the recording is compared with the offline file
   message for message (payload bytes, per topic: "lost" counts what the offline file has and it lacks);
@@ -44,9 +46,10 @@ scene_path, out, compression = sys.argv[1:4]
 scene = load_scene(scene_path)
 warm = apply_overrides(scene, ["bursts.last_burst_time=0.2"])
 record_offline(StreamConfig(scene=warm, seed=warm.seed), out, compression)  # numba cache, imports
-cpu = time.process_time()
+cpu, main = time.process_time(), time.thread_time()
 r = record_offline(StreamConfig(scene=scene, seed=scene.seed), out, compression)
-print(json.dumps({"wall_s": r.wall_time_s, "cpu_s": time.process_time() - cpu, "messages": r.stats.messages, "payload_mb": r.stats.bytes / 1e6,
+print(json.dumps({"wall_s": r.wall_time_s, "cpu_s": time.process_time() - cpu, "main_thread_cpu_s": time.thread_time() - main,
+                  "messages": r.stats.messages, "payload_mb": r.stats.bytes / 1e6,
                   "sim_s": (r.stats.end_ns - r.stats.start_ns) / 1e9}))
 """
 
@@ -62,6 +65,13 @@ def offline(tree: Path, scene_path: Path, out: Path, compression: str) -> dict:
     result["file_mb"] = out.stat().st_size / 1e6
     result["real_time_factor"] = result["sim_s"] / result["wall_s"]
     return result
+
+
+def offline_file(tmp: Path, tree_name: str, compression: str) -> Path:
+    """Where a tree's offline file goes: one name in a folder per tree (the rosbag2 record names the file)."""
+    folder = tmp / tree_name.replace(" ", "_")
+    folder.mkdir(exist_ok=True)
+    return folder / f"offline_{compression}.mcap"
 
 
 def payloads(path: Path) -> dict[str, Counter]:
@@ -162,24 +172,28 @@ def main() -> None:
         runs = {name: [] for name in trees}
         for k in range(args.repeat):
             for name, tree in trees.items():
-                runs[name].append(offline(tree, scene_path, tmp / f"off_{name[:4]}_{compression}.mcap", compression))
+                runs[name].append(offline(tree, scene_path, offline_file(tmp, name, compression), compression))
         for name, rs in runs.items():
             r = results["offline"][f"{compression}, {name}"] = median_of(rs)
             r["messages_per_s"] = r["messages"] / r["wall_s"]
             print(f"offline {compression:>4}, {name}: {r['wall_s']:.2f} s ({r['real_time_factor']:.1f}x real time; "
-                  f"{r['cpu_s']:.2f} s CPU), {r['messages']:.0f} messages, {r['payload_mb']:.1f} MB payload, "
-                  f"{r['file_mb']:.1f} MB file", flush=True)
+                  f"{r['cpu_s']:.2f} s CPU, {r['main_thread_cpu_s']:.2f} s of it the stream's thread), "
+                  f"{r['messages']:.0f} messages, {r['payload_mb']:.1f} MB payload, {r['file_mb']:.1f} MB file", flush=True)
         if args.baseline:
-            same = payloads(tmp / f"off_this_{compression}.mcap") == payloads(tmp / f"off_base_{compression}.mcap")
+            this, base = offline_file(tmp, "this tree", compression), offline_file(tmp, "baseline", compression)
+            same = payloads(this) == payloads(base)
             results["offline"][f"{compression}, same messages as the baseline"] = same
-            print(f"offline {compression:>4}: the same messages as the baseline's: {same}", flush=True)
+            same_bytes = this.read_bytes() == base.read_bytes()
+            results["offline"][f"{compression}, same file bytes as the baseline"] = same_bytes
+            print(f"offline {compression:>4}: the same messages as the baseline's: {same}; the same bytes: "
+                  f"{same_bytes}", flush=True)
     if not args.no_recorder:
         first = args.compressions.split(",")[0]
         runs = {name: [] for name in trees}
         for k in range(args.repeat):
             for name, tree in trees.items():
                 runs[name].append(through_recorder(tree, scene_path, tmp / f"rec_{name[:4]}{k}.mcap",
-                                                   tmp / f"off_{name[:4]}_{first}.mcap", args.deadline))
+                                                   offline_file(tmp, name, first), args.deadline))
         for name, rs in runs.items():
             r = results["recorder"][name] = median_of(rs)
             r["lost_per_run"] = [run["lost_per_topic"] for run in rs]
@@ -189,7 +203,7 @@ def main() -> None:
                   f"{r['lost_per_run']}, not byte for byte the offline payloads: {r['topics_not_byte_identical']}",
                   flush=True)
     if args.rerun:
-        results["rerun"] = median_of([rrd(tmp / f"off_this_{args.compressions.split(',')[0]}.mcap", tmp / f"t{k}.rrd")
+        results["rerun"] = median_of([rrd(offline_file(tmp, "this tree", args.compressions.split(",")[0]), tmp / f"t{k}.rrd")
                                       for k in range(args.repeat)])
     from ballistic_sim.physics.sampling import sample
 
