@@ -1,16 +1,17 @@
-"""The file that the mcap library's ``Writer`` writes, byte for byte, at a fraction of its CPU, its chunks
-compressed on threads of their own.
+"""The file that the mcap library's ``Writer`` writes, byte for byte, with its chunks compressed on
+threads beside the caller's and its message records built in bulk.
 
 ``mcap.writer.Writer`` builds every message record field by field in a ``BytesIO`` (a dataclass, five
 ``struct.pack`` calls and a seek back per message), copies each chunk out of it and into the next
 buffer, and compresses on the caller's thread. Here a message record is one ``struct.pack`` of its
-31-byte head, a chunk is one ``b"".join`` of heads and payloads, and its compression and CRC (zstandard,
-lz4 and zlib run without the GIL) go to a thread pool while the caller builds the next chunk; chunks
-reach the file in order, each as soon as it is compressed, at most ``2 * threads`` of them waiting (the
-memory of a few chunks). Everything else (header, schemas, channels, metadata, the summary and its
-indexes, statistics, offsets, the CRCs of chunks, the data section and the summary) is written by the
-mcap library's own record classes, in the order, with the chunk boundaries and the compression calls of
-its ``Writer`` (chunk_size, every index, statistics, summary offsets, chunk and data CRCs):
+31-byte head, a chunk is one ``b"".join`` of heads and payloads (the payloads' one copy), and its
+compression and CRC (zstandard, lz4 and zlib run without the GIL) go to a thread pool while the caller
+builds the next chunk; chunks reach the file in order, each once it is compressed, at most
+``2 * threads`` of them waiting (the memory of a few chunks, O(bombs airborne)). Message records,
+message indexes and chunk record heads are packed here; every other record (header, schemas, channels,
+metadata, data end, the summary with its indexes, statistics and offsets, the footer) by the mcap
+library's own record classes; the order, the chunk boundaries, the compression calls and every CRC are
+its ``Writer``'s (chunked, all indexes, statistics, summary offsets, chunk and data-section CRCs).
 tests/test_mcap_writer.py holds the two to the same bytes.
 """
 from __future__ import annotations
