@@ -6,14 +6,15 @@ indexed, with Statistics, summary offsets and CRCs of every chunk, the data sect
 zstd by default; the bytes are those of the mcap library's ``Writer`` (``mcap_writer``: the same records,
 built in bulk, chunks compressed on threads beside the caller's). On close a `completion` record (did
 the writer write everything: an eruption to its end), a `rosbag2` metadata record (what `ros2 bag info`
-reads) and, from the writers, a `ballistic_sim` record (the resolved scene and seed) are written. The file is an `OutputFile` (``io.outputs``): a
-temporary beside the target until its command commits it.
+reads) and, from the writers, a `ballistic_sim` record (the resolved scene and seed) are written. The
+file is an `OutputFile` (``io.outputs``): a temporary beside the target until its command commits it.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import yaml
+
 from .. import __version__
 from ..io.outputs import OutputError
 from . import COMPLETION_METADATA, COMPRESSIONS, RecordingError
@@ -48,12 +49,12 @@ class BagWriter:
     """``bag = BagWriter(out); bag.add_topic(...); bag.write(topic, t_ns, data); bag.close(complete, reason)``
     (or ``with BagWriter(out) as bag:``, closed as complete when the block ends without an error)."""
 
-    def __init__(self, out, compression: str = "zstd", chunk_size: int = 1 << 20, threads: int | None = None):
+    def __init__(self, out, compression: str = "zstd", chunk_size: int = 1 << 20):
         if compression not in COMPRESSIONS:
             raise RecordingError(f"unknown compression {compression!r}: choose one of {', '.join(COMPRESSIONS)}")
         self.name = out.target.name
         self._file = out.open()
-        self._writer = McapWriter(self._file, chunk_size, MCAP_COMPRESSION[compression], threads)
+        self._writer = McapWriter(self._file, chunk_size, MCAP_COMPRESSION[compression])
         self.compression = compression
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, _Channel] = {}
