@@ -48,8 +48,8 @@ warm = apply_overrides(scene, ["bursts.last_burst_time=0.2"])
 record_offline(StreamConfig(scene=warm, seed=warm.seed), out, compression)  # numba cache, imports
 cpu, main = time.process_time(), time.thread_time()
 r = record_offline(StreamConfig(scene=scene, seed=scene.seed), out, compression)
-print(json.dumps({"wall_s": r.wall_time_s, "cpu_s": time.process_time() - cpu, "main_thread_cpu_s": time.thread_time() - main,
-                  "messages": r.stats.messages, "payload_mb": r.stats.bytes / 1e6,
+print(json.dumps({"wall_s": r.wall_time_s, "cpu_s": time.process_time() - cpu,
+                  "main_thread_cpu_s": time.thread_time() - main, "messages": r.stats.messages, "payload_mb": r.stats.bytes / 1e6,
                   "sim_s": (r.stats.end_ns - r.stats.start_ns) / 1e9}))
 """
 
@@ -178,7 +178,8 @@ def main() -> None:
             r["messages_per_s"] = r["messages"] / r["wall_s"]
             print(f"offline {compression:>4}, {name}: {r['wall_s']:.2f} s ({r['real_time_factor']:.1f}x real time; "
                   f"{r['cpu_s']:.2f} s CPU, {r['main_thread_cpu_s']:.2f} s of it the stream's thread), "
-                  f"{r['messages']:.0f} messages, {r['payload_mb']:.1f} MB payload, {r['file_mb']:.1f} MB file", flush=True)
+                  f"{r['messages']:.0f} messages, {r['payload_mb']:.1f} MB payload, {r['file_mb']:.1f} MB file",
+                  flush=True)
         if args.baseline:
             this, base = offline_file(tmp, "this tree", compression), offline_file(tmp, "baseline", compression)
             same = payloads(this) == payloads(base)
@@ -203,8 +204,8 @@ def main() -> None:
                   f"{r['lost_per_run']}, not byte for byte the offline payloads: {r['topics_not_byte_identical']}",
                   flush=True)
     if args.rerun:
-        results["rerun"] = median_of([rrd(offline_file(tmp, "this tree", args.compressions.split(",")[0]), tmp / f"t{k}.rrd")
-                                      for k in range(args.repeat)])
+        mcap = offline_file(tmp, "this tree", args.compressions.split(",")[0])
+        results["rerun"] = median_of([rrd(mcap, tmp / f"t{k}.rrd") for k in range(args.repeat)])
     from ballistic_sim.physics.sampling import sample
 
     results["bombs"] = len(sample(scene, scene.seed))
