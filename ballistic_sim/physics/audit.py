@@ -13,7 +13,10 @@ evaluated by the run's flight model) and checks:
   without a collision (a missed collision shows up as an interpenetration somewhere in between).
 Times are the engine's own clock (seconds since the first burst), which stays exact at late times.
 Pairs that overlap at the instant one of them is ejected are exempt until they separate: that is the
-engine's documented overlap policy (they pass through each other).
+engine's documented overlap policy (they pass through each other). Under drag a pair at rest in contact
+sinks into itself by up to its resting depth (``air.contact.resting_depth``: the tolerance, at most half
+the contact distance) before it bounces (docs/air.md, "Resting contacts"): such overlaps, and collisions
+that deep, are the rule's and pass.
 
 The brute-force pass minimises the distance of two pieces as straight-line relative motion, which is
 exact for parabolas under one gravity (the only flight model so far); a model whose relative motion is
@@ -63,6 +66,17 @@ class Audit:
         self.max_overlap = 0.0
         self.max_momentum_error = 0.0
         self.max_energy_error = 0.0
+        self.max_resting_depth = 0.0  # m: the deepest overlap seen at an event, under drag
+
+    def _resting(self, sigma: np.ndarray) -> np.ndarray:
+        """The relative overlap allowed at an event to pairs of contact distance ``sigma``: rounding, and
+        under drag the resting depth."""
+        if isinstance(self._flight, Parabola):
+            return np.full(np.shape(sigma), TOLERANCE)
+        from .air.contact import resting_depth
+
+        tol = self._flight.tolerance
+        return np.array([resting_depth(float(s), tol) / s for s in np.atleast_1d(sigma)]) + TOLERANCE
 
     def _check_above_ground(self, i: int, t: float) -> None:
         """The piece that ends at this landing stays above the ground before it (sampled at
@@ -129,8 +143,9 @@ class Audit:
         self.max_energy_error = max(self.max_energy_error, energy_err)
         if not energy_err <= 1e-9 or not abs(e.energy_lost - implied) <= 1e-12 * ke_before + 1e-300:
             self._fail(f"collision {e.i}-{e.j} at t={e.t!r}: energy lost {lost!r}, C_R implies {implied!r}")
-        gap = np.linalg.norm(e.position_j - e.position_i) / (self._radius[e.i] + self._radius[e.j]) - 1.0
-        if not abs(gap) <= TOLERANCE:
+        sigma = self._radius[e.i] + self._radius[e.j]
+        gap = np.linalg.norm(e.position_j - e.position_i) / sigma - 1.0
+        if not (-self._resting(sigma)[0] <= gap <= TOLERANCE):
             self._fail(f"collision {e.i}-{e.j} at t={e.t!r} not at contact (relative gap {gap:.3g})")
 
     def _check_no_overlap(self, event: Event, t: float) -> None:
@@ -142,7 +157,9 @@ class Audit:
         a, b = np.triu_indices(len(ids), 1)
         sigma = self._radius[ids[a]] + self._radius[ids[b]]
         depth = 1.0 - np.linalg.norm(p[a] - p[b], axis=1) / sigma
-        deep = depth > TOLERANCE
+        deep = depth > self._resting(sigma)
+        if not isinstance(self._flight, Parabola) and len(depth):
+            self.max_resting_depth = max(self.max_resting_depth, float((depth * sigma)[~deep].max(initial=0.0)))
         pairs = set(zip(ids[a[deep]].tolist(), ids[b[deep]].tolist()))
         # ghosts: pairs that overlapped at an ejection and have not yet separated
         self._ghosts &= pairs
@@ -176,6 +193,7 @@ class Audit:
             "max_contact_overlap": self.max_overlap,
             "max_momentum_error": self.max_momentum_error,
             "max_energy_error": self.max_energy_error,
+            **({} if isinstance(self._flight, Parabola) else {"max_resting_depth_m": self.max_resting_depth}),
         }
 
     def _closed_pieces(self):
@@ -214,7 +232,8 @@ class Audit:
         """Under drag relative motion is not straight: each common span is cut into segments short enough
         that a bomb leaves its tangent line by at most the tolerance over one (A dt^2 / 2 <= tol, A twice
         the largest drag acceleration at the flight's knots), and a contact is missed where a segment's
-        straight closest approach comes within sigma - 2 tol (the audit's slack for the linearisation);
+        straight closest approach comes within sigma - 2 tol (the audit's slack for the linearisation) less
+        the pair's resting depth;
         pairs that overlap at their first common instant (ejection overlap) are exempt until they part."""
         flight, tol = self._flight, self._flight.tolerance
         step = np.array([self._segment(flight, i, q, w, tol) for i, q, w in zip(pid.tolist(), p, v)])
@@ -243,7 +262,7 @@ class Audit:
                 with np.errstate(divide="ignore", invalid="ignore"):
                     s = np.clip(np.where(dvv > 0, -np.sum(dr * dv, axis=1) / dvv, 0.0), 0.0, np.diff(ts))
                 closest = np.linalg.norm(dr + dv * s[:, None], axis=1)
-                limit = sigma * (1.0 - TOLERANCE) - 2.0 * tol
+                limit = sigma * (1.0 - self._resting(sigma)[0]) - 2.0 * tol  # resting depth, linearisation
                 gap = np.linalg.norm(pa - pb, axis=1)
                 if ghost is None:
                     ghost = lo == max(self._t_eject[i], self._t_eject[j]) and gap[0] < sigma  # overlap at ejection

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import UserError
 from .air.config import Air
-from .collide import dot3, respond
+from .collide import RESTING_CONTACT, dot3, respond
 from .flight.parabola import Parabola
 from .ground import FlatGround, Ground
 from .landing import first_contact
@@ -250,9 +250,12 @@ class Engine:
         pi, vi = flight.advance(self._p0[i], self._v0[i], (t_ref - t0[i]) + tau, i)
         pj, vj = flight.advance(self._p0[j], self._v0[j], (t_ref - t0[j]) + tau, j)
         d = pj - pi
-        normal = d / np.sqrt(dot3(d, d))
-        impulse = respond(vi, vj, self._mass[i], self._mass[j], normal,
-                          self.config.restitution, self.config.elastic_below)
+        dist = np.sqrt(dot3(d, d))
+        normal = d / dist
+        restitution = self.config.restitution
+        if self.flight.meets_again and dist < (self._radius[i] + self._radius[j]) * RESTING_CONTACT:
+            restitution = 1.0  # a resting re-contact (flight/drag.py) bounces
+        impulse = respond(vi, vj, self._mass[i], self._mass[j], normal, restitution, self.config.elastic_below)
         if impulse is None:
             return None
         t = t_ref + tau

@@ -396,20 +396,116 @@ def test_a_pair_meets_again_under_drag(engine):
     assert collisions["t"][1] == pytest.approx(t1 + t2, abs=0.01)
 
 
-@pytest.mark.xfail(strict=True, raises=AuditError, reason=(
-    "known limit: after a C_R = 0 collision the pair slides at contact (no normal speed), and the lower "
-    "bomb, feeling less drag, pushes into the upper one at once: the contact search counts an entry "
-    "only from outside (f > 0), and a contact at tau = 0 with no normal speed is a no-op, so the two "
-    "interpenetrate; it needs a resting-contact rule (or the collapse guard separating such pairs)"))
+# -- resting contacts (docs/air.md, "Resting contacts") ---------------------------------------------------------
+def resting_run(engine: str, scene: Scene, samples: int = 20001):
+    """(events, audit numbers, deepest overlap): one audited run of ``scene``, and the largest
+    R1 + R2 - |dr| over every pair of its trajectories rebuilt from the events alone, on ``samples``
+    instants from the first burst to the last landing (metres; negative: no pair ever touched)."""
+    from ballistic_sim.physics.audit import Audit
+    from ballistic_sim.physics.compiled.engine import CompiledEngine
+    from ballistic_sim.physics.engine import Engine, EngineConfig
+    from ballistic_sim.physics.sampling import sample
+    from ballistic_sim.physics.trajectories import TrajectoryStore
+
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    if engine == "python":
+        run = Engine(initial, config)
+    else:
+        run = CompiledEngine(initial, config, "auto")
+        run.run()
+    audit, store = Audit(run), TrajectoryStore(initial, config.flight_for(initial), run.origin)
+    events = []
+    for event in run.events():  # the engine clock (now_local) at each, as the audit reads it
+        audit(event)
+        store.record(event, run.now_local)
+        events.append(event)
+    numbers = audit.finish()
+    radius = 0.5 * initial.diameter
+    deepest = -np.inf
+    for t in np.linspace(store.t_start, store.t_end, samples):
+        ids, p, _ = store.state(t)
+        for a in range(len(ids)):
+            for b in range(a + 1, len(ids)):
+                gap = radius[ids[a]] + radius[ids[b]] - float(np.linalg.norm(p[a] - p[b]))
+                deepest = max(deepest, gap)
+    return events, numbers, deepest
+
+
+def same_events(a, b) -> None:
+    """Two engines' event streams are the same, every field bit for bit."""
+    assert [type(e).__name__ for e in a] == [type(e).__name__ for e in b]
+    for x, y in zip(a, b):
+        for key, value in vars(x).items():
+            assert np.array_equal(np.asarray(value), np.asarray(vars(y)[key])), (type(x).__name__, key)
+
+
 @pytest.mark.parametrize("engine", ENGINES)
 def test_an_inelastic_pair_pushed_together_by_the_zone(engine):
     """Found by the random scenes: two 2 cm bombs on one vertical line inside a 5 m reduced-drag zone
-    collide with C_R = 0; the lower one, nearer the vent, feels less drag and runs into the upper one
-    (once missed: the audit found 0.89 of the contact distance at 0.46 s)."""
+    collide with C_R = 0; the lower one, nearer the vent, feels less drag and pushes into the upper one
+    at once (once missed: the audit found 0.89 of the contact distance at 0.46 s, a strict xfail).
+
+    The resting-contact rule: a pair that is at contact after its collision and has not parted (by
+    the resting depth h = min(tolerance, sigma / 2) beyond contact) is next in contact when it has sunk
+    h into itself; that re-contact bounces elastically (counted with the guard's), so the pair's overlap
+    never exceeds h: here one bounce at 7.8 mm/s, then the zone's push fades and the pair parts."""
     rows = [(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 25.0), 0.02, 300.0), (0.0, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), 0.02, 300.0)]
-    scene = air_scene(rows, {"tolerance": 1e-3, "drag": {"reduced_drag_radius": 5.0}}, restitution=0.0)
-    deposits, collisions, events = fly(engine, scene, "pushed together")
-    assert len(collisions["t"]) >= 2
+    tol = 1e-3
+    scene = air_scene(rows, {"tolerance": tol, "drag": {"reduced_drag_radius": 5.0}}, restitution=0.0)
+    events, audit, deepest = resting_run(engine, scene)
+    collisions = [e for e in events if type(e).__name__ == "CollisionEvent"]
+    assert len(collisions) >= 2
+    assert collisions[0].restitution == 0.0 and collisions[1].restitution == 1.0  # the re-contact bounces
+    sigma = 0.02
+    assert np.linalg.norm(collisions[1].position_j - collisions[1].position_i) == pytest.approx(sigma - tol, abs=1e-12)
+    assert 0.5 * tol < deepest <= tol * (1.0 + 1e-6)  # it did sink, and never by more than the tolerance
+    assert audit["max_resting_depth_m"] <= tol * (1.0 + 1e-9)
+    if engine == "compiled":
+        same_events(events, resting_run("python", scene, samples=2)[0])
+
+
+rest_bomb = st.tuples(st.sampled_from([0.02, 0.1, 0.5, 1.0]), st.sampled_from([300.0, 1450.0, 3000.0]))
+
+
+@st.composite
+def resting_scenes(draw):
+    """A C_R = 0 pair thrown at each other nearly head-on (the lower one from the vent, the upper one
+    slow above it), and sometimes a third bomb thrown after them, under drag, the zone and wind."""
+    (d1, rho1), (d2, rho2) = draw(rest_bomb), draw(rest_bomb)
+    off = st.floats(-0.2, 0.2, allow_nan=False)
+    sigma = 0.5 * (d1 + d2)
+    rows = [(0.0, (0.0, 0.0, 0.0), (draw(off), draw(off), draw(st.floats(10.0, 35.0))), d1, rho1),
+            (0.0, (draw(off) * sigma, draw(off) * sigma, sigma + draw(st.floats(0.5, 3.0))),
+             (draw(off), draw(off), draw(st.floats(0.0, 5.0))), d2, rho2)]
+    if draw(st.booleans()):
+        d3, rho3 = draw(rest_bomb)
+        rows.append((draw(st.sampled_from([0.05, 0.2])), (0.0, 0.0, 0.0), (0.0, 0.0, draw(st.floats(20.0, 40.0))),
+                     d3, rho3))
+    air = {"tolerance": draw(st.sampled_from([1e-2, 1e-3, 1e-6])),
+           "drag": {"model": draw(st.sampled_from(["sphere", "constant"])),
+                    "reduced_drag_radius": draw(st.sampled_from([0.0, 5.0, 20.0]))},
+           "wind": {"speed": draw(st.sampled_from([0.0, 5.0, 20.0])), "toward_deg": draw(st.sampled_from([0.0, 225.0]))}}
+    return air_scene(rows, air, restitution=0.0, max_events=20_000)
+
+
+@settings(max_examples=20, deadline=None, derandomize=True, database=None, phases=[Phase.generate],
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(resting_scenes())
+def test_random_inelastic_pairs_under_drag_rest_within_the_tolerance(scene):
+    """C_R = 0 pairs (and a third bomb) under drag, the zone and wind, audited in both engines: the
+    same events bit for bit, no pair ever deeper than its resting depth (sampled on the rebuilt
+    trajectories), and a sane number of events (no Zeno storm: the resting bounces are spaced by
+    2 sqrt(2 h / a), a the push)."""
+    from ballistic_sim.physics.air.contact import resting_depth
+
+    ref, _, deepest = resting_run("python", scene, samples=4001)
+    events, audit, _ = resting_run("compiled", scene, samples=2)
+    same_events(ref, events)
+    tol = tolerance(scene)
+    diameter = np.array([row.diameter for row in scene.particles.explicit])
+    allowed = max(resting_depth(0.5 * (a + b), tol) for a in diameter for b in diameter)
+    assert deepest <= allowed + 1e-9
+    assert len(events) < 2000
 
 
 @pytest.mark.parametrize("engine", ENGINES)

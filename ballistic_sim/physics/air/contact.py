@@ -18,6 +18,18 @@ in vacuum: ``collide.CONTACT_TOLERANCE``) touches now if the overlap is rounding
 approach; otherwise its contact is the first entry after the two have separated (drag can bring
 bombs that overlapped at ejection together again, which straight-line relative motion never does).
 
+Resting contacts (``depth`` > 0, the tolerance: the engines' searches). A pair at contact that does not
+approach (beyond the rounding of a response: after a C_R = 0 collision its normal speed is ~0) may be
+pushed together by drag (the one behind feels less) and never part. Its next contact is then its entry
+into sigma - h, h = ``resting_depth`` (the tolerance, at most sigma / 2), unless it first parts to
+sigma + h (then, as any pair, its entry into sigma after it has parted); the engines resolve a contact
+that deep elastically (``collide.RESTING_CONTACT``), so the pair bounces off the inner shell and climbs
+back to about sigma, and the search from that shell is the same: its next entry into sigma - h, or
+sigma once it has parted by h. The overlap never exceeds h; partings shallower than h do not count (no
+Zeno run of ever smaller hops at sigma); the bounces come every 2 sqrt(2 h / a) for a push a. A pair
+at contact and approaching touches now, as before; one deeper than rounding and not on the inner shell
+is an ejection overlap (passes through until it has parted).
+
 Times: each flight's knots count from its own anchor. The search runs in bomb 1's time; bomb 2's time is
 bomb 1's minus ``offset`` = anchor2 - anchor1 (exact for nearby anchors, so precision does not decay with
 the absolute time of the eruption).
@@ -167,21 +179,27 @@ def _search(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma2, sign, work
 
 @register_jitable
 def _separation(knots1, n1, knots2, n2, offset, tau):
-    """(|dr|^2, dr . dv) at bomb 1's time ``tau``."""
+    """(|dr|^2, dr . dv, |v1| + |v2|) at bomb 1's time ``tau``."""
     k1, s1 = step_at(knots1, n1, tau)
     k2, s2 = step_at(knots2, n2, tau - offset)
     d2 = 0.0
     dot = 0.0
+    w1 = 0.0
+    w2 = 0.0
     for c in range(3):
         p = control_points(knots1, k1, c)
         q = control_points(knots2, k2, c)
         dr = _bezier(p, s1) - _bezier(q, s2)
         h1 = knots1[k1 + 1, T] - knots1[k1, T]
         h2 = knots2[k2 + 1, T] - knots2[k2, T]
-        dv = _bezier_slope(p, s1) / h1 - _bezier_slope(q, s2) / h2
+        v1 = _bezier_slope(p, s1) / h1
+        v2 = _bezier_slope(q, s2) / h2
+        dv = v1 - v2
         d2 += dr * dr
         dot += dr * dv
-    return d2, dot
+        w1 += v1 * v1
+        w2 += v2 * v2
+    return d2, dot, math.sqrt(w1) + math.sqrt(w2)
 
 
 @register_jitable
@@ -192,25 +210,78 @@ def _bezier(b, s):
 
 @register_jitable
 def _bezier_slope(b, s):
+    """d/ds at s: 5 (f1 - f0), the last two points of de Casteljau's degree-4 level (the same bits as
+    5 (b1 - b0) at s = 0 and 5 (b5 - b4) at s = 1)."""
     left, right = _split(b[0], b[1], b[2], b[3], b[4], b[5], s)
-    return 5.0 * (right[1] - right[0]) if s < 1.0 else 5.0 * (left[5] - left[4])
+    return 5.0 * (right[1] - left[4])
 
 
 @register_jitable
-def contact_time(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma, work):
-    """The first time in [tau_from, tau_to] (bomb 1's time) at which the two bombs, their centres ``sigma``
-    apart at contact, come into contact; inf if they do not (``tau_to``: the earlier landing).
-    ``work`` has shape WORK_SHAPE."""
-    sigma2 = sigma * sigma
-    d2, dot = _separation(knots1, n1, knots2, n2, offset, tau_from)
+def resting_depth(sigma, tolerance):
+    """How far a pair at rest in contact may sink into each other before it bounces (module doc): the
+    tolerance, at most half the contact distance, and clear of the rounding of a contact."""
+    h = tolerance if tolerance < 0.5 * sigma else 0.5 * sigma
+    floor = 16.0 * CONTACT_TOLERANCE * sigma
+    return h if h > floor else floor
+
+
+@register_jitable
+def _reentry(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma2, d2, work):
+    """The first entry into sigma (squared: ``sigma2``) in [tau_from, tau_to], |dr|^2 being ``d2`` at
+    tau_from: searched at once from outside, otherwise after the pair has parted (f >= 0 again)."""
     if d2 > sigma2:
         return _search(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma2, 1.0, work)
-    if d2 >= sigma2 * (1.0 - 2.0 * CONTACT_TOLERANCE) and dot < 0.0:
-        return tau_from  # touching to rounding, and approaching: now
     apart = _search(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma2, -1.0, work)  # f >= 0 again
     while apart < tau_to:
-        d2, dot = _separation(knots1, n1, knots2, n2, offset, apart)
+        d2, dot, speed = _separation(knots1, n1, knots2, n2, offset, apart)
         if d2 > sigma2:
-            return _search(knots1, n1, knots2, n2, offset, apart, tau_to, sigma2, 1.0, work)
+            t = _search(knots1, n1, knots2, n2, offset, apart, tau_to, sigma2, 1.0, work)
+            if not t < tau_to:
+                return math.inf
+            d2, dot, speed = _separation(knots1, n1, knots2, n2, offset, t)
+            if dot < 0.0:
+                return t
+            apart = t  # not approaching: the rounding of the exit (the hull touches sigma there), not an entry
         apart = apart + (2.0 ** -DEPTH) * (1.0 + abs(apart))  # at sigma exactly: step past it
     return math.inf
+
+
+@register_jitable
+def _resting(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma, h, d2, work):
+    """A pair at contact (or at the inner shell sigma - h), not approaching: its entry into sigma - h
+    (after leaving that shell, if it starts on it) before it has parted to sigma + h; inf if it parts
+    first (or lands)."""
+    outer = sigma + h
+    far = _search(knots1, n1, knots2, n2, offset, tau_from, tau_to, outer * outer, -1.0, work)
+    end = far if far < tau_to else tau_to
+    inner = sigma - h
+    return _reentry(knots1, n1, knots2, n2, offset, tau_from, end, inner * inner, d2, work)
+
+
+@register_jitable
+def contact_time(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma, work, depth=0.0):
+    """The first time in [tau_from, tau_to] (bomb 1's time) at which the two bombs, their centres ``sigma``
+    apart at contact, come into contact; inf if they do not (``tau_to``: the earlier landing).
+    ``work`` has shape WORK_SHAPE. ``depth`` > 0 (the engines pass the tolerance): the resting-contact
+    rule (module doc) for a pair that starts at contact; 0: entries into sigma only."""
+    sigma2 = sigma * sigma
+    d2, dot, speed = _separation(knots1, n1, knots2, n2, offset, tau_from)
+    approaching = dot < 0.0
+    if depth > 0.0:
+        approaching = dot < -CONTACT_TOLERANCE * math.sqrt(d2) * speed  # beyond the rounding of a response
+        h = resting_depth(sigma, depth)
+        inner = sigma - h
+        shell = 2.0 * CONTACT_TOLERANCE * sigma2
+        if abs(d2 - sigma2) <= shell and not approaching:  # at contact, at rest or parting
+            t = _resting(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma, h, d2, work)
+            if t < math.inf:
+                return t
+        elif abs(d2 - inner * inner) <= shell:  # on the inner shell: just bounced there (or about to)
+            if approaching:
+                return tau_from
+            t = _resting(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma, h, d2, work)
+            if t < math.inf:
+                return t
+    if d2 <= sigma2 and d2 >= sigma2 * (1.0 - 2.0 * CONTACT_TOLERANCE) and approaching:
+        return tau_from  # touching to rounding, and approaching: now
+    return _reentry(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma2, d2, work)

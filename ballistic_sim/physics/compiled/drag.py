@@ -264,7 +264,7 @@ def contact_time(flight, i, si, ei, j, sj, ej, sigma, horizon):
 def _search(flight, i, ei, j, ej, sigma, horizon):
     end = ei + _shared_end(flight, i, ei, j, ej, horizon)
     return contact.contact_time(_knots(flight, i), flight.count[i], _knots(flight, j), flight.count[j], ei - ej, ei, end,
-                                sigma, flight.cwork)
+                                sigma, flight.cwork, flight.tolerance)
 
 
 @njit(**INLINE)

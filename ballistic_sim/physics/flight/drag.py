@@ -140,7 +140,7 @@ class Drag(NamedTuple):
                 f1, e1, f2, e2 = f2, e2, f1, e1
             end = e1 + min(float(horizon[k]), f1.landing_time - e1, f2.landing_time - e2)
             t = flights._contact_compiled(f1.knots, len(f1.knots), f2.knots, len(f2.knots), e1 - e2, e1, end,
-                                          float(sigma[k]), work)
+                                          float(sigma[k]), work, self.tolerance)  # with resting contacts
             tau[k] = t - e1
         return tau
 
