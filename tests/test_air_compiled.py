@@ -61,6 +61,21 @@ def test_compiled_drag_passes_the_audit_and_collisions_off(broadphase):
     assert_same_tables(off_ref.deposits, off.deposits) and off.summary["collisions"] == 0
 
 
+@pytest.mark.parametrize("broadphase", ["none", "cells"])
+def test_inelastic_pairs_at_rest_give_the_same_events_in_both_engines(broadphase):
+    """C_R = 0 on a packed vent of 1 m bombs: pairs left at contact and pushed together by drag rest
+    on the resting-contact rule (docs/air.md, "Resting contacts"): their elastic bounces off the inner
+    shell (counted with the guard's) are the same bit for bit in both engines, and the audit passes."""
+    s = scene(AIRS["sphere"], ["vent.offset_sigma=1.5", "particles.diameter.mean=1.0", "collisions.restitution=0"])
+    reference, compiled = simulate(s), simulate_compiled(s, broadphase=broadphase, audit=True)
+    assert compiled.summary["collisions"] > 100 and compiled.summary["elastic_guard_collisions"] > 5
+    assert_same_tables(reference.deposits, compiled.deposits)
+    assert_same_tables(reference.collisions, compiled.collisions)
+    for key in ("collisions", "elastic_guard_collisions", "events"):
+        assert compiled.summary[key] == reference.summary[key], key
+    assert compiled.audit["max_resting_depth_m"] <= s.air.tolerance * (1 + 1e-9)
+
+
 def test_a_run_that_fills_the_knot_pool_runs_again_with_a_larger_one(monkeypatch):
     s = scene(AIRS["sphere"], ["vent.offset_sigma=1.5"])
     init, config = sample(s, s.seed), EngineConfig.from_scene(s)

@@ -23,10 +23,6 @@ def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 #: Overlaps shallower than this fraction of the contact distance are rounding at a contact and are
 #: resolved as a collision now; deeper ones can only come from ejection (see docs/engine.md, "overlap policy").
 CONTACT_TOLERANCE = 1e-9
-#: Under drag a pair at rest in contact is found again only when it has sunk into itself by a resting
-#: depth (``air/contact.py``): a contact deeper than this fraction of the contact distance is such a
-#: re-contact and bounces elastically (docs/air.md, "Resting contacts"); no other contact is that deep.
-RESTING_CONTACT = 1.0 - 4.0 * CONTACT_TOLERANCE
 
 
 @dataclass(frozen=True)

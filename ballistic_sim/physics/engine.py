@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import UserError
 from .air.config import Air
-from .collide import RESTING_CONTACT, dot3, respond
+from .collide import dot3, respond
 from .flight.parabola import Parabola
 from .ground import FlatGround, Ground
 from .landing import first_contact
@@ -253,8 +253,8 @@ class Engine:
         dist = np.sqrt(dot3(d, d))
         normal = d / dist
         restitution = self.config.restitution
-        if self.flight.meets_again and dist < (self._radius[i] + self._radius[j]) * RESTING_CONTACT:
-            restitution = 1.0  # a resting re-contact (flight/drag.py) bounces
+        if self.flight.resting_bounce(dist, self._radius[i] + self._radius[j]):
+            restitution = 1.0  # a resting pair's re-contact bounces (flight/drag.py)
         impulse = respond(vi, vj, self._mass[i], self._mass[j], normal, restitution, self.config.elastic_below)
         if impulse is None:
             return None

@@ -23,12 +23,13 @@ approach (beyond the rounding of a response: after a C_R = 0 collision its norma
 pushed together by drag (the one behind feels less) and never part. Its next contact is then its entry
 into sigma - h, h = ``resting_depth`` (the tolerance, at most sigma / 2), unless it first parts to
 sigma + h (then, as any pair, its entry into sigma after it has parted); the engines resolve a contact
-that deep elastically (``collide.RESTING_CONTACT``), so the pair bounces off the inner shell and climbs
-back to about sigma, and the search from that shell is the same: its next entry into sigma - h, or
-sigma once it has parted by h. The overlap never exceeds h; partings shallower than h do not count (no
-Zeno run of ever smaller hops at sigma); the bounces come every 2 sqrt(2 h / a) for a push a. A pair
-at contact and approaching touches now, as before; one deeper than rounding and not on the inner shell
-is an ejection overlap (passes through until it has parted).
+at sigma - h elastically (``resting_bounce``), so the pair bounces off that inner shell and climbs back
+to about sigma, and the search from the shell is the same: its next entry into sigma - h, or sigma once
+it has parted by h. The overlap never exceeds h; partings shallower than h do not count (no Zeno run of
+ever smaller hops at sigma); the bounces come every 2 sqrt(2 h / a) for a push a. Any pair found
+between sigma - h and sigma counts as at contact (to within the tolerance): at rest, the same rule; sunk
+in and approaching (a third bomb hit one of a resting pair), it touches now, resolved with the scene's
+C_R. Only pairs deeper than h pass through until they have parted (the overlap policy: ejection).
 
 Times: each flight's knots count from its own anchor. The search runs in bomb 1's time; bomb 2's time is
 bomb 1's minus ``offset`` = anchor2 - anchor1 (exact for nearby anchors, so precision does not decay with
@@ -226,6 +227,13 @@ def resting_depth(sigma, tolerance):
 
 
 @register_jitable
+def resting_bounce(dist, sigma, tolerance):
+    """Whether a contact found at centre distance ``dist`` is a resting pair's re-contact (at sigma - h,
+    to rounding): the engines resolve it elastically. No other contact lies there."""
+    return abs(dist - (sigma - resting_depth(sigma, tolerance))) <= 4.0 * CONTACT_TOLERANCE * sigma
+
+
+@register_jitable
 def _reentry(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma2, d2, work):
     """The first entry into sigma (squared: ``sigma2``) in [tau_from, tau_to], |dr|^2 being ``d2`` at
     tau_from: searched at once from outside, otherwise after the pair has parted (f >= 0 again)."""
@@ -272,16 +280,13 @@ def contact_time(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma, work, 
         h = resting_depth(sigma, depth)
         inner = sigma - h
         shell = 2.0 * CONTACT_TOLERANCE * sigma2
-        if abs(d2 - sigma2) <= shell and not approaching:  # at contact, at rest or parting
-            t = _resting(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma, h, d2, work)
-            if t < math.inf:
-                return t
-        elif abs(d2 - inner * inner) <= shell:  # on the inner shell: just bounced there (or about to)
-            if approaching:
-                return tau_from
-            t = _resting(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma, h, d2, work)
-            if t < math.inf:
-                return t
+        if inner * inner - shell <= d2 <= sigma2 + shell:  # at contact, to within the resting depth
+            if not approaching:  # at rest (or parting, or just bounced off the inner shell)
+                t = _resting(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma, h, d2, work)
+                if t < math.inf:
+                    return t
+            elif d2 < sigma2 * (1.0 - 2.0 * CONTACT_TOLERANCE):
+                return tau_from  # sunk in, and approaching (a resting pair's bomb hit by a third): now
     if d2 <= sigma2 and d2 >= sigma2 * (1.0 - 2.0 * CONTACT_TOLERANCE) and approaching:
         return tau_from  # touching to rounding, and approaching: now
     return _reentry(knots1, n1, knots2, n2, offset, tau_from, tau_to, sigma2, d2, work)

@@ -372,6 +372,12 @@ def meets_again(flight):
 
 
 @njit(**INLINE)
+def resting_bounce(flight, dist, sigma):
+    """``Drag.resting_bounce``: a contact at the resting depth bounces."""
+    return contact.resting_bounce(dist, sigma, flight.tolerance)
+
+
+@njit(**INLINE)
 def frame_line(flight, i, t0, s, T):
     """The line of the parabola through the bomb's line state (``line``: its anchor, or where it was last
     relined) in the cells' frame: the centre of the envelope (module doc), written from ``t0``."""

@@ -11,13 +11,12 @@ from numba import njit
 
 from .broadphase import air_add, air_remove, air_sync, test_changed, test_new_layer, test_pair
 from .cells import cross, grid_enter, grid_leave, schedule_crossing
-from ..collide import RESTING_CONTACT
 from .kernels import FLAT, HOT, dot3, respond
 from .layout import (AIRBORNE, CELLS, COLLISIONS_ON, CX, DEPOSIT, DEPOSITED, DONE, ELASTIC_BELOW, GUARDED, L_POS, L_T,
                      L_T_LOCAL, L_VEL, L_WHERE, MASS, NCOLL, ORIGIN, PARTNER, PX, PY, PZ, R_CR, R_ENERGY, R_NORMAL, R_POINT,
                      R_POS_I, R_POS_J, R_SPEED, R_T, R_T_LOCAL, R_V_I, R_V_J, R_VBEFORE_I, R_VBEFORE_J, RAD,
                      RELINE, RELINES, RESTITUTION, STATUS, T0, TLAND, VER, VX, VY, VZ)
-from .models import advance, landing_time, meets_again, reline, rest
+from .models import advance, landing_time, meets_again, reline, rest, resting_bounce
 from .queue import push
 from .state import anchor
 
@@ -87,8 +86,8 @@ def resolve(S, i, j, t_ref, tau, r):
     norm = math.sqrt(dot3(dx, dy, dz, dx, dy, dz))
     nx, ny, nz = dx / norm, dy / norm, dz / norm
     cr = pf[RESTITUTION]
-    if meets_again(S.flight) and norm < (F[i, RAD] + F[j, RAD]) * RESTING_CONTACT:
-        cr = 1.0  # a resting re-contact (compiled/drag.py) bounces, as engine.py's
+    if resting_bounce(S.flight, norm, F[i, RAD] + F[j, RAD]):
+        cr = 1.0  # a resting pair's re-contact bounces, as engine.py's
     u, cr, energy, k1, k2 = respond(vxi - vxj, vyi - vyj, vzi - vzj, F[i, MASS], F[j, MASS], nx, ny, nz,
                                     cr, pf[ELASTIC_BELOW])
     if not u > 0.0:

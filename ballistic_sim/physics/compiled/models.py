@@ -31,7 +31,7 @@ from . import dem_ground, flat_ground, parabola
 # Drag (compiled/drag.py) adds its own lines when it is imported, as the engine does only for a scene
 # with air: a vacuum run imports none of the air code.
 FLIGHT = {Parabola: parabola}  # class -> kernels: advance, contact_time, contact_possible, meets_again,
-#                                frame_line, line_ends, reline
+#                                resting_bounce, frame_line, line_ends, reline
 GROUND = {FlatGround: flat_ground, DemGround: dem_ground}  # class -> kernels: height, normal, rest
 LANDING = {(Parabola, FlatGround): parabola.landing_on_plane,  # (flight, ground) -> kernel
            (Parabola, DemGround): dem_ground.landing_on_dem}
@@ -55,6 +55,11 @@ def contact_possible(flight, i, si, ei, j, sj, ej, sigma, horizon):
 def meets_again(flight):
     """The flight model's ``meets_again`` (physics/flight): whether a pair that just collided can touch
     again, so that it is searched too (a compile-time constant)."""
+
+
+def resting_bounce(flight, dist, sigma):
+    """Whether a contact at centre distance ``dist`` (``sigma`` at contact) is a resting pair's
+    re-contact, which bounces elastically (physics/flight: ``resting_bounce``)."""
 
 
 def frame_line(flight, i, t0, s, T):
@@ -117,6 +122,11 @@ def _contact_possible(flight, i, si, ei, j, sj, ej, sigma, horizon):
 @overload(meets_again, inline="always")
 def _meets_again(flight):
     return _kernel(FLIGHT, flight, "meets_again")
+
+
+@overload(resting_bounce, inline="always")
+def _resting_bounce(flight, dist, sigma):
+    return _kernel(FLIGHT, flight, "resting_bounce")
 
 
 @overload(frame_line, inline="always")

@@ -82,6 +82,12 @@ def meets_again(flight):
 
 
 @njit(**INLINE)
+def resting_bounce(flight, dist, sigma):
+    """No pair rests in vacuum (``Parabola.resting_bounce``)."""
+    return False
+
+
+@njit(**INLINE)
 def frame_line(flight, i, t0, s, T):
     """``Parabola.frame_line`` for one bomb: ``(a, w)``, its straight line in the free-fall frame."""
     x, y, z, vx, vy, vz = s

@@ -20,6 +20,9 @@ with per-bomb parameters (drag: each bomb's ballistic coefficient).
 - ``meets_again``: whether two bombs that just collided can touch again with no other event between
   (drag: yes, a light bomb slowed ahead of a heavy one; the parabola: no, they part in a straight line),
   so the engines search that pair too after its collision.
+- ``resting_bounce(dist, sigma) -> bool``: whether a contact found at centre distance ``dist`` is a
+  resting pair's re-contact, resolved elastically (drag: at the resting depth, docs/air.md; the
+  parabola: never).
 - ``counts() -> {name: int}``: the model's own counters for summary.json (drag: trajectories flown
   with drag and as exact parabolas); ``{}`` for the parabola.
 - Reaching a surface: ``landing.first_contact(flight, ground, p, v, ids)``, one solver per pair of

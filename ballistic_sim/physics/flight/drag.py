@@ -144,6 +144,10 @@ class Drag(NamedTuple):
             tau[k] = t - e1
         return tau
 
+    def resting_bounce(self, dist, sigma) -> bool:
+        """A contact at the resting depth (``air.contact``: a pair at rest in contact, sunk in by h) bounces."""
+        return contact.resting_bounce(float(dist), float(sigma), self.tolerance)
+
     def frame_line(self, p, v, t0, T, ids):
         """The local parabola's line in the frame falling from ``T``: the centre of the envelope whose
         radius grows as ``envelope.deviation_bound`` (+ the tolerance). The reference engine tests all

@@ -87,6 +87,9 @@ class Parabola(NamedTuple):
     def contact_times(self, p1, v1, p2, v2, sigma, horizon, ids1, ids2):
         return contact_times(p1 - p2, v1 - v2, sigma)  # the closed form needs no horizon
 
+    def resting_bounce(self, dist, sigma):
+        return False  # every contact is found at sigma: no pair rests in vacuum
+
     def frame_line(self, p, v, t0, T, ids):
         """In the frame falling freely from reference time ``T`` (``z' = z + g/2 (t - T)^2``) the
         parabola anchored at ``(t0, p, v)`` is exactly ``a + w (t - t0)``, with ``a = p + (0, 0, g d^2/2)``
