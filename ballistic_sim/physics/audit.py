@@ -72,7 +72,7 @@ class Audit:
         """The relative overlap allowed at an event to pairs of contact distance ``sigma``: rounding, and
         under drag the resting depth."""
         if isinstance(self._flight, Parabola):
-            return np.full(np.shape(sigma), TOLERANCE)
+            return np.full(np.shape(np.atleast_1d(sigma)), TOLERANCE)
         from .air.contact import resting_depth
 
         tol = self._flight.tolerance
