@@ -250,9 +250,12 @@ class Engine:
         pi, vi = flight.advance(self._p0[i], self._v0[i], (t_ref - t0[i]) + tau, i)
         pj, vj = flight.advance(self._p0[j], self._v0[j], (t_ref - t0[j]) + tau, j)
         d = pj - pi
-        normal = d / np.sqrt(dot3(d, d))
-        impulse = respond(vi, vj, self._mass[i], self._mass[j], normal,
-                          self.config.restitution, self.config.elastic_below)
+        dist = np.sqrt(dot3(d, d))
+        normal = d / dist
+        restitution = self.config.restitution
+        if self.flight.resting_bounce(dist, self._radius[i] + self._radius[j]):
+            restitution = 1.0  # a resting pair's re-contact bounces (flight/drag.py)
+        impulse = respond(vi, vj, self._mass[i], self._mass[j], normal, restitution, self.config.elastic_below)
         if impulse is None:
             return None
         t = t_ref + tau

@@ -264,7 +264,7 @@ def contact_time(flight, i, si, ei, j, sj, ej, sigma, horizon):
 def _search(flight, i, ei, j, ej, sigma, horizon):
     end = ei + _shared_end(flight, i, ei, j, ej, horizon)
     return contact.contact_time(_knots(flight, i), flight.count[i], _knots(flight, j), flight.count[j], ei - ej, ei, end,
-                                sigma, flight.cwork)
+                                sigma, flight.cwork, flight.tolerance)
 
 
 @njit(**INLINE)
@@ -369,6 +369,12 @@ def contact_possible(flight, i, si, ei, j, sj, ej, sigma, horizon):
 def meets_again(flight):
     """``Drag.meets_again``: drag can bring a pair that just collided together again."""
     return True
+
+
+@njit(**INLINE)
+def resting_bounce(flight, dist, sigma):
+    """``Drag.resting_bounce``: a contact at the resting depth bounces."""
+    return contact.resting_bounce(dist, sigma, flight.tolerance)
 
 
 @njit(**INLINE)

@@ -140,9 +140,13 @@ class Drag(NamedTuple):
                 f1, e1, f2, e2 = f2, e2, f1, e1
             end = e1 + min(float(horizon[k]), f1.landing_time - e1, f2.landing_time - e2)
             t = flights._contact_compiled(f1.knots, len(f1.knots), f2.knots, len(f2.knots), e1 - e2, e1, end,
-                                          float(sigma[k]), work)
+                                          float(sigma[k]), work, self.tolerance)  # with resting contacts
             tau[k] = t - e1
         return tau
+
+    def resting_bounce(self, dist, sigma) -> bool:
+        """A contact at the resting depth (``air.contact``: a pair at rest in contact, sunk in by h) bounces."""
+        return contact.resting_bounce(float(dist), float(sigma), self.tolerance)
 
     def frame_line(self, p, v, t0, T, ids):
         """The local parabola's line in the frame falling from ``T``: the centre of the envelope whose
