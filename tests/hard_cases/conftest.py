@@ -18,6 +18,11 @@ checks, independently of the engine's bookkeeping, at every event:
   (the engine's documented overlap policy);
 - the number of processed events within the case's stated bound.
 
+Under drag (a flight model with a ``tolerance``) the engines' resting-contact rule holds (``air/contact.py``,
+docs/air.md "Resting contacts"): a pair may sink into each other by its resting depth h (the tolerance, at
+most half the contact distance), a collision may lie anywhere from sigma - h to sigma, and one at sigma - h
+(the flight model's ``resting_bounce``) is elastic.
+
 ``audit=True`` also feeds the engine's own :class:`Audit` (O(N^2) per event plus the brute-force
 "no missed collision" pass over all trajectory pieces) for scenes small enough to afford it.
 
@@ -32,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ballistic_sim.physics.air.contact import resting_depth
 from ballistic_sim.physics.audit import Audit
 from ballistic_sim.physics.engine import BurstEvent, CollisionEvent, DepositEvent, Engine, EngineConfig
 from ballistic_sim.physics.records import Recorder
@@ -114,6 +120,7 @@ class _Checker:
         init = engine.initial
         self.radius = 0.5 * init.diameter
         self.mass = init.mass
+        self.resting_tolerance = getattr(engine.flight, "tolerance", None)  # drag: the resting-contact rule
         n = len(init)
         self.ejected = np.zeros(n, dtype=np.int64)
         self.deposited = np.zeros(n, dtype=np.int64)
@@ -125,6 +132,12 @@ class _Checker:
         self.k = 0
         self.t_prev = -np.inf
         self.run: Run | None = None
+
+    def resting_depth(self, sigma):
+        """How deep (relative to sigma) a pair may sink in under the resting-contact rule; 0 in vacuum."""
+        if self.resting_tolerance is None:
+            return np.zeros_like(sigma, dtype=float)
+        return np.vectorize(resting_depth, otypes=[float])(sigma, self.resting_tolerance) / sigma
 
     def fail(self, msg: str) -> None:
         if len(self.errors) < 20:
@@ -179,7 +192,10 @@ class _Checker:
         # the C_R applied: the scene's, or 1 where the collapse guard applies (and only there)
         cfg = self.e.config
         u = float((ev.velocity_before_i - ev.velocity_before_j) @ ev.normal)
-        expected_cr = cfg.restitution if u >= cfg.elastic_below else 1.0
+        sigma = self.radius[i] + self.radius[j]
+        dist = float(np.linalg.norm(ev.position_j - ev.position_i))
+        bounce = self.resting_tolerance is not None and self.e.flight.resting_bounce(dist, sigma)
+        expected_cr = cfg.restitution if u >= cfg.elastic_below and not bounce else 1.0
         if ev.restitution != expected_cr:
             self.fail(f"collision {i}-{j}: C_R {ev.restitution} applied, expected {expected_cr} (u={u:.3g})")
         run.guarded += ev.restitution != cfg.restitution
@@ -194,8 +210,8 @@ class _Checker:
         if not de <= 1e-9 or not abs(ev.energy_lost - implied) <= ENERGY_TOLERANCE * max(implied, 1e-300):
             self.fail(f"collision {i}-{j} at t={ev.t!r}: energy lost {lost!r} (recorded {ev.energy_lost!r}), "
                       f"C_R={ev.restitution} implies {implied!r}")
-        gap = np.linalg.norm(ev.position_j - ev.position_i) / (self.radius[i] + self.radius[j]) - 1.0
-        if not abs(gap) <= TOLERANCE:
+        gap = dist / sigma - 1.0
+        if not -self.resting_depth(sigma) - TOLERANCE <= gap <= TOLERANCE:
             self.fail(f"collision {i}-{j} at t={ev.t!r}: not at contact (relative gap {gap:.3g})")
         after = float((ev.velocity_i - ev.velocity_j) @ ev.normal)  # C_R = 0: zero up to velocity rounding
         speeds = sum(np.linalg.norm(v) for v in (ev.velocity_i, ev.velocity_j, ev.velocity_before_i, ev.velocity_before_j))
@@ -225,7 +241,7 @@ class _Checker:
         depth = 1.0 - np.linalg.norm(p[a] - p[b], axis=1) / sigma
         if not np.isfinite(depth).all():
             self.fail("NaN or inf in airborne positions")
-        deep = depth > TOLERANCE
+        deep = depth > TOLERANCE + self.resting_depth(sigma)
         if (~deep).any():
             self.run.max_overlap = max(self.run.max_overlap, float(depth[~deep].max()))
         self.run.overlap_samples += 1

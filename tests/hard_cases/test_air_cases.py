@@ -23,7 +23,6 @@ from hypothesis import strategies as st
 from air_reference import acceleration as reference_acceleration
 from air_reference import encounter, land
 from ballistic_sim.physics.air.model import build
-from ballistic_sim.physics.audit import AuditError
 from ballistic_sim.physics.collide import respond
 from ballistic_sim.physics.scene import Scene, scene_from_dict, scene_to_dict
 from ballistic_sim.physics.simulate import simulate
@@ -349,10 +348,6 @@ def air_scenes(draw):
     return air_scene(rows, draw(air_section), restitution=restitution, max_events=20_000)
 
 
-@pytest.mark.xfail(strict=False, raises=(AuditError, AssertionError), reason=(
-    "found the known limit below (a C_R = 0 pair pushed together; the position error above a loose "
-    "tolerance in the zone, fixed since); not strict: which examples "
-    "hypothesis draws differs with what ran before it in the session, and some draws miss them"))
 @settings(max_examples=25, deadline=None, derandomize=True, database=None, phases=[Phase.generate],
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(air_scenes())
