@@ -186,19 +186,27 @@ def main(argv: list[str] | None = None) -> int:
 
 @contextmanager
 def _terminate_as_interrupt():
-    """SIGTERM unwinds like Ctrl-C (outputs discarded, temporaries removed) instead of killing outright."""
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
+    """SIGTERM unwinds like Ctrl-C (outputs discarded, temporaries removed) instead of killing outright;
+    both go through ``io.outputs.interrupt``, which also stops the outputs' commit if Python dropped the
+    KeyboardInterrupt (raised inside a C callback, as during numba's compilation)."""
+    from .io.outputs import forget_signals, interrupt
 
+    def unraisable(info):  # the dropped KeyboardInterrupt is handled (commit refuses): no traceback for it
+        if not issubclass(info.exc_type, KeyboardInterrupt):
+            default_hook(info)
+
+    forget_signals()
     try:
-        previous = signal.signal(signal.SIGTERM, interrupt)
+        previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     except ValueError:  # not the main thread: signals stay as they are
-        previous = None
+        previous = {}
+    default_hook, sys.unraisablehook = sys.unraisablehook, unraisable
     try:
         yield
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        sys.unraisablehook = default_hook
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _silence_stdout() -> None:

@@ -629,6 +629,33 @@ def test_interrupted_run_leaves_previous_outputs_and_no_temporary(sig, tmp_path)
     assert snapshot(tmp_path) == before and not list(tmp_path.rglob(".*.tmp"))
 
 
+def test_a_dropped_interrupt_still_stops_the_commit(tmp_path, capfd):
+    """Python drops an exception raised while C code calls back into Python (numba's compiler does, to cache
+    what it compiled): CI once saw a SIGTERM's KeyboardInterrupt vanish that way, and the run landed. The
+    CLI's handler remembers the signal, so the commit refuses, the previous output stays, and the dropped
+    exception prints no traceback."""
+    import ctypes
+
+    from ballistic_sim.cli import _terminate_as_interrupt
+    from ballistic_sim.io.outputs import Outputs, forget_signals, interrupt
+
+    target = tmp_path / "out.bin"
+    target.write_bytes(PREVIOUS)
+    callback = ctypes.CFUNCTYPE(None)(lambda: interrupt(signal.SIGTERM, None))
+    try:
+        with pytest.raises(KeyboardInterrupt), _terminate_as_interrupt():
+            with Outputs() as outs:
+                outs.file(target).write_bytes(b"new")
+                callback()  # the KeyboardInterrupt raised in it does not get out
+    finally:
+        forget_signals()
+    assert "Traceback" not in capfd.readouterr().err
+    assert target.read_bytes() == PREVIOUS and not list(tmp_path.glob(".*.tmp"))
+    with Outputs() as outs:  # forgotten: the next run commits
+        outs.file(target).write_bytes(b"new")
+    assert target.read_bytes() == b"new"
+
+
 def test_broken_pipe_is_quiet(files):
     r = subprocess.run(f"'{CLI}' info '{files['eruption']}' | true; echo status ${{PIPESTATUS[0]}}", shell=True,
                        executable="/bin/bash", capture_output=True, text=True, timeout=60)

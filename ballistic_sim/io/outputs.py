@@ -17,7 +17,9 @@
    created: the previous outputs stay byte for byte as they were.
 
 A process killed outright (SIGKILL, power loss) cannot clean up: it leaves its ``.NAME.*.tmp`` beside
-the target, and the target as it was.
+the target, and the target as it was. A signal whose KeyboardInterrupt Python dropped (raised while C
+code called back into Python: numba's compiler does, to cache what it compiled) still stops the
+commit: the CLI's handler (``interrupt``) records it, and ``commit`` refuses after one.
 """
 from __future__ import annotations
 
@@ -32,9 +34,22 @@ from typing import Iterable, Iterator
 
 from ..errors import UserError
 
-__all__ = ["OutputError", "Outputs", "OutputFile", "OutputFolder", "output_file", "why"]
+__all__ = ["OutputError", "Outputs", "OutputFile", "OutputFolder", "forget_signals", "interrupt", "output_file", "why"]
 
 TEMP_SUFFIX = ".tmp"
+_signalled = False  # a SIGINT/SIGTERM reached ``interrupt`` (whether or not its KeyboardInterrupt got through)
+
+
+def interrupt(signum, frame):
+    """The CLI's SIGINT/SIGTERM handler: unwind as Ctrl-C does, and remember it for ``commit``."""
+    global _signalled
+    _signalled = True
+    raise KeyboardInterrupt
+
+
+def forget_signals() -> None:
+    global _signalled
+    _signalled = False
 
 
 class OutputError(UserError):
@@ -274,6 +289,8 @@ class Outputs:
         """Rename every written output into place (folders: manifest removed first, written last)."""
         from .manifest import Commit
 
+        if _signalled:  # its KeyboardInterrupt was dropped on the way: the run must not land
+            raise KeyboardInterrupt
         manifests = {folder.manifest for folder in self._folders}
         pending = [f for f in self._files if f.written and not f.committed and f not in manifests]
         if not pending:
