@@ -101,23 +101,27 @@ for spec in sys.argv[1:]:
 '''
 
 
-def main() -> int:
-    scenes = sys.argv[1:] or ["20x100", "200x100", "2000x10"]
+def run_patched(tool: str, patches, code: str, args=()) -> int:
+    """Run ``code`` in a fresh process over a copy of this checkout's ``ballistic_sim`` and ``config`` with
+    ``patches`` applied to ``physics/compiled`` (its own numba cache; the checkout is not touched)."""
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for folder in ("ballistic_sim", "config"):
             shutil.copytree(ROOT / folder, work / folder, ignore=shutil.ignore_patterns("__pycache__"))
         compiled = work / "ballistic_sim" / "physics" / "compiled"
-        for name, old, new in PATCHES:
+        for name, old, new in patches:
             path = compiled / name
             text = path.read_text()
             if old not in text:
-                sys.exit(f"profile_cells: {name} has changed ({old.strip().splitlines()[0]!r} not found); "
-                         "update PATCHES")
+                sys.exit(f"{tool}: {name} has changed ({old.strip().splitlines()[0]!r} not found); update PATCHES")
             path.write_text(text.replace(old, new, 1))
-        code = WORKER.format(names=NAMES)
-        return subprocess.run([sys.executable, "-c", code, *scenes], cwd=work,
+        return subprocess.run([sys.executable, "-c", code, *args], cwd=work,
                               env=dict(os.environ, PYTHONPATH=str(work))).returncode
+
+
+def main() -> int:
+    scenes = sys.argv[1:] or ["20x100", "200x100", "2000x10"]
+    return run_patched("profile_cells", PATCHES, WORKER.format(names=NAMES), scenes)
 
 
 if __name__ == "__main__":

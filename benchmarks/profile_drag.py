@@ -11,16 +11,10 @@ crossings, envelope events, gathers). The checkout itself is not touched.
 """
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
 import sys
-import tempfile
-from pathlib import Path
 
-from profile_cells import CYCLES
+from profile_cells import CYCLES, run_patched
 
-ROOT = Path(__file__).resolve().parents[1]
 # (file, old, new): each old text must occur in the source, or the profile refuses to run
 PATCHES = [
     ("kernels.py", "JIT = dict(", CYCLES + "JIT = dict("),
@@ -85,20 +79,7 @@ for seed in (1, 2, 3, 4):
 
 
 def main() -> int:
-    with tempfile.TemporaryDirectory() as tmp:
-        work = Path(tmp)
-        for folder in ("ballistic_sim", "config"):
-            shutil.copytree(ROOT / folder, work / folder, ignore=shutil.ignore_patterns("__pycache__"))
-        compiled = work / "ballistic_sim" / "physics" / "compiled"
-        for name, old, new in PATCHES:
-            path = compiled / name
-            text = path.read_text()
-            if old not in text:
-                sys.exit(f"profile_drag: {name} has changed ({old.strip().splitlines()[0]!r} not found); "
-                         "update PATCHES")
-            path.write_text(text.replace(old, new, 1))
-        return subprocess.run([sys.executable, "-c", WORKER], cwd=work,
-                              env=dict(os.environ, PYTHONPATH=str(work))).returncode
+    return run_patched("profile_drag", PATCHES, WORKER)
 
 
 if __name__ == "__main__":

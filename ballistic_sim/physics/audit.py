@@ -75,8 +75,8 @@ class Audit:
             return np.full(np.shape(np.atleast_1d(sigma)), TOLERANCE)
         from .air.contact import resting_depth
 
-        tol = self._flight.tolerance
-        return np.array([resting_depth(float(s), tol) / s for s in np.atleast_1d(sigma)]) + TOLERANCE
+        sigma = np.atleast_1d(sigma)
+        return resting_depth(sigma, self._flight.tolerance) / sigma + TOLERANCE
 
     def _check_above_ground(self, i: int, t: float) -> None:
         """The piece that ends at this landing stays above the ground before it (sampled at

@@ -137,7 +137,7 @@ class _Checker:
         """How deep (relative to sigma) a pair may sink in under the resting-contact rule; 0 in vacuum."""
         if self.resting_tolerance is None:
             return np.zeros_like(sigma, dtype=float)
-        return np.vectorize(resting_depth, otypes=[float])(sigma, self.resting_tolerance) / sigma
+        return resting_depth(sigma, self.resting_tolerance) / sigma
 
     def fail(self, msg: str) -> None:
         if len(self.errors) < 20:

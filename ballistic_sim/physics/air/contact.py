@@ -220,10 +220,9 @@ def _bezier_slope(b, s):
 @register_jitable
 def resting_depth(sigma, tolerance):
     """How far a pair at rest in contact may sink into each other before it bounces (module doc): the
-    tolerance, at most half the contact distance, and clear of the rounding of a contact."""
-    h = tolerance if tolerance < 0.5 * sigma else 0.5 * sigma
-    floor = 16.0 * CONTACT_TOLERANCE * sigma
-    return h if h > floor else floor
+    tolerance, at most half the contact distance, and clear of the rounding of a contact. ``sigma`` may
+    be an array (the audit's pairs) as well as a number (the searches)."""
+    return np.maximum(np.minimum(tolerance, 0.5 * sigma), 16.0 * CONTACT_TOLERANCE * sigma)
 
 
 @register_jitable
