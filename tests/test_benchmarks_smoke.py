@@ -122,13 +122,17 @@ def test_report_files(tmp_path, tiny, monkeypatch):
     assert report["mode"] == "smoke"
 
 
-def test_the_cycle_profile_still_patches_the_engine():
-    """benchmarks/profile_cells.py instruments a copy of the compiled engine by text substitution:
-    every text it replaces must still be in the engine's source (running it would compile a copy)."""
+@pytest.mark.parametrize("tool", ["profile_cells", "profile_drag"])
+def test_the_cycle_profile_still_patches_the_engine(tool):
+    """benchmarks/profile_cells.py and profile_drag.py instrument a copy of the compiled engine by text
+    substitution: every text they replace must still be in the engine's source (running them would
+    compile a copy)."""
+    import importlib
+
     import profile_cells
 
     compiled = Path(profile_cells.ROOT) / "ballistic_sim" / "physics" / "compiled"
-    for name, old, _ in profile_cells.PATCHES:
+    for name, old, _ in importlib.import_module(tool).PATCHES:
         assert old in (compiled / name).read_text(), (name, old)
 
 
