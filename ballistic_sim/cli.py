@@ -74,7 +74,7 @@ def _record(scene, args: argparse.Namespace, outs, mcap, rrd) -> list[str]:
     seed = scene.seed if args.seed is None else args.seed
     config = StreamConfig(scene=scene, seed=seed, collisions=not args.no_collisions and scene.collisions.enabled,
                           state_rate=args.state_rate, marker_rate=min(args.marker_rate, args.state_rate),
-                          engine=args.engine)
+                          engine=args.engine, events=args.events)
     recording = mcap or outs.scratch(rrd, ".mcap")  # --rrd alone: the MCAP is a temporary, always removed
     result = record_offline(config, recording, args.compression)
     s, report = result.stats, []
@@ -100,7 +100,7 @@ def _plot(args: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .recording import COMPRESSIONS
+    from .recording import COMPRESSIONS, EVENTS
 
     parser = OneLineParser(
         prog="ballistic-sim",
@@ -126,6 +126,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="sim-time rate of particle states in the MCAP (the node's state_rate)")
     sim.add_argument("--marker-rate", type=rate_hz, default=10.0, metavar="HZ",
                      help="sim-time rate of markers in the MCAP (the node's marker_rate)")
+    sim.add_argument("--events", choices=EVENTS, default="each",
+                     help="collisions and deposits in the MCAP: one message each, or batched: one message per "
+                          "state tick on /eruption/collision_batches and /eruption/deposit_batches (the node's events)")
     sim.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="table format")
     sim.add_argument("--engine", choices=("compiled", "python"), default="compiled",
                      help="compiled (numba; the first run on a machine compiles for ~20 s, then cached) or the "

@@ -96,12 +96,8 @@ def _stream_topics(stream) -> list:
     """The topics a stream publishes (the node's, less its status)."""
     from .ros import topics
 
-    out = [t for t in topics.ERUPTION_TOPICS if t is not topics.STATUS]
-    if not stream.config.publish_clock:
-        out.remove(topics.CLOCK)
-    if stream.thermal is None:
-        out = [t for t in out if t not in (topics.THERMAL_IMAGE, topics.THERMAL_INFO)]
-    return out
+    c = stream.config
+    return [topics.SCENE, *topics.data_topics(stream.thermal is not None, c.publish_clock, c.events)]
 
 
 def serve(config, host: str = "127.0.0.1", port: int = DEFAULT_PORT, rate: float = 1.0, loop: bool = False,
@@ -183,7 +179,8 @@ def _run(args: argparse.Namespace) -> None:
         scene = load_scene(resolve_scene_path(args.scene), args.set or ())
         seed = scene.seed if args.seed is None else args.seed
         config = StreamConfig(scene=scene, seed=seed, collisions=not args.no_collisions and scene.collisions.enabled,
-                              state_rate=args.state_rate, marker_rate=min(args.marker_rate, args.state_rate))
+                              state_rate=args.state_rate, marker_rate=min(args.marker_rate, args.state_rate),
+                              events=args.events)
         sent = serve(config, args.host, args.port, args.rate, args.loop, stop=stop, backlog=args.backlog,
                      linger=args.linger)
     print(f"stopped: {sent['messages']} messages, {sent['eruptions']} eruptions served")
@@ -192,6 +189,7 @@ def _run(args: argparse.Namespace) -> None:
 def add_command(sub) -> None:
     from .argtypes import non_negative_float, non_negative_int, port_number, positive_int, rate_hz
     from .config_files import DEFAULT_SCENE
+    from .recording import EVENTS
 
     p = sub.add_parser(
         "serve", help="stream an eruption live to Foxglove (WebSocket, ws://localhost:8765) without ROS",
@@ -217,4 +215,6 @@ def add_command(sub) -> None:
     p.add_argument("--port", type=port_number, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT}; 0: any free one)")
     p.add_argument("--state-rate", type=rate_hz, default=50.0, metavar="HZ", help="sim-time rate of particle states")
     p.add_argument("--marker-rate", type=rate_hz, default=10.0, metavar="HZ", help="sim-time rate of markers")
+    p.add_argument("--events", choices=EVENTS, default="each",
+                   help="collisions and deposits one message each, or batched: one message per state tick")
     p.set_defaults(run=_run, stops_cleanly=True)

@@ -16,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG_DIR = ROOT / "msg_defs" / "ballistic_sim_msgs"
 
 try:
-    from ballistic_sim_msgs.msg import Burst, Collision, Deposit, EruptionStatus, TrackPoint, Tracks
+    from ballistic_sim_msgs.msg import (Burst, Collision, Collisions, Deposit, Deposits, EruptionStatus, TrackPoint,
+                                        Tracks)
 except ImportError as exc:  # a failure, not a skip: the set-up is meant to build them
     pytest.fail(f"ballistic_sim_msgs is not installed in {sys.prefix} ({exc}); run `make msgs`",
                 pytrace=False)
@@ -57,6 +58,8 @@ EXPECTED_FIELDS = {
         "track_id": "int64", "u": "double", "v": "double", "temperature": "float", "apparent_diameter": "float",
     },
     Tracks: {"header": "std_msgs/Header", "points": "sequence<ballistic_sim_msgs/TrackPoint>"},
+    Collisions: {"header": "std_msgs/Header", "collisions": "sequence<ballistic_sim_msgs/Collision>"},
+    Deposits: {"header": "std_msgs/Header", "deposits": "sequence<ballistic_sim_msgs/Deposit>"},
 }
 
 
@@ -95,7 +98,9 @@ def sample_messages():
     tracks = Tracks(header=header(3.5, "thermal_optical"), points=[
         TrackPoint(track_id=4, u=320.25, v=101.5, temperature=1021.5, apparent_diameter=2.5),
         TrackPoint(track_id=9, u=12.0, v=470.75, temperature=300.25, apparent_diameter=0.5)])
-    return [burst, sample_collision(), deposit, status, tracks]
+    collisions = Collisions(header=header(12.26), collisions=[sample_collision(), sample_collision()])
+    deposits = Deposits(header=header(25.5), deposits=[deposit])
+    return [burst, sample_collision(), deposit, status, tracks, collisions, deposits]
 
 
 @pytest.mark.parametrize("cls", list(EXPECTED_FIELDS), ids=lambda c: c.__name__)

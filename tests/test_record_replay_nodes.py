@@ -71,10 +71,11 @@ def payloads(path) -> dict:
     return out
 
 
-def eruption(scene_file, rtf: float, wait: int = 1) -> subprocess.Popen:
+def eruption(scene_file, rtf: float, wait: int = 1, params=()) -> subprocess.Popen:
     return subprocess.Popen(
         [executable("eruption"), "--ros-args", "-p", f"scene:={scene_file}", "-p", f"real_time_factor:={rtf}",
-         "-p", f"state_rate:={STATE_RATE}", "-p", f"wait_for_subscribers:={wait}"],
+         "-p", f"state_rate:={STATE_RATE}", "-p", f"wait_for_subscribers:={wait}",
+         *(arg for p in params for arg in ("-p", p))],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL)
 
 
@@ -83,10 +84,10 @@ def recorder(args) -> subprocess.Popen:
                             text=True, stdin=subprocess.DEVNULL)
 
 
-def record_live(scene_path, out, rtf: float, extra=()) -> str:
+def record_live(scene_path, out, rtf: float, extra=(), params=()) -> str:
     """`record --stop-when-finished` beside the `eruption` node until both exit; the recorder's output."""
     rec = recorder(["-o", str(out), "--stop-when-finished", *extra])
-    node = eruption(scene_path, rtf=rtf)
+    node = eruption(scene_path, rtf=rtf, params=params)
     try:
         node_out = node.communicate(timeout=120)[0]
         rec_out = rec.communicate(timeout=60)[0]
@@ -231,6 +232,22 @@ def test_replay_republishes_with_clock(offline):
     assert stamps == sorted(stamps) and clock[-1] == pytest.approx(max(stamps + [to_seconds(c.header.stamp) for c in
                                                                                 got["collisions"]]))
     assert elapsed > 0.8 * span / rate, "paced by the log times"
+
+
+def test_batched_events_through_the_node(scene_file, tmp_path):
+    """events:=batched: the node publishes the offline path's batches, the recorder records them all and
+    counts the events inside them, so the file is complete."""
+    offline_path = tmp_path / "offline.mcap"
+    record_offline(StreamConfig(scene=SCENE, seed=SCENE.seed, state_rate=STATE_RATE, events="batched"), offline_path)
+    out = tmp_path / "recorded.mcap"
+    record_live(scene_file, out, rtf=0.0, params=["events:=batched"])
+    got, want = payloads(out), payloads(offline_path)
+    assert {topics.COLLISION_BATCHES.name, topics.DEPOSIT_BATCHES.name} <= set(want) == set(got)
+    assert not {topics.COLLISIONS.name, topics.DEPOSITS.name} & set(want)
+    for topic in want:
+        assert got[topic] == want[topic], topic
+    with Recording(out) as rec:
+        assert rec.complete and "the eruption finished" in rec.completion["reason"]
 
 
 def test_thermal_camera_topics_through_the_node(tmp_path):

@@ -67,8 +67,7 @@ def test_the_file_is_what_rosbag2_writes(recorded):
     for schema in summary.schemas.values():
         assert schema.data.decode() == full_text(schema.name)
     channels = {c.topic: c for c in summary.channels.values()}
-    assert set(channels) == {t.name for t in topics.ERUPTION_TOPICS if t.deterministic} - {
-        topics.THERMAL_IMAGE.name, topics.THERMAL_INFO.name}  # no camera in this scene
+    assert set(channels) == {t.name for t in topics.data_topics(False, True, "each")} | {topics.SCENE.name}
     for topic, ch in channels.items():
         assert ch.message_encoding == "cdr"
         profiles = yaml.safe_load(ch.metadata["offered_qos_profiles"])

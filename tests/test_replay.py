@@ -76,12 +76,14 @@ def test_the_array_replay_gives_the_timelines_ticks_bit_for_bit(name):
     assert ref[-1][3] and not any(r[3] for r in ref[:-1]) and len(ref[-1][4]) == 0
 
 
+@pytest.mark.parametrize("events", ["each", "batched"])
 @pytest.mark.parametrize("name", list(SCENES))
-def test_the_batched_stream_gives_the_same_bytes_as_the_per_event_stream(name):
+def test_the_batched_stream_gives_the_same_bytes_as_the_per_event_stream(name, events):
     """Every message, in order, at the same time, the same bytes; and after each item the progress the
-    node reports (events processed, last time, airborne bombs) as the per-event engine has it."""
+    node reports (events processed, last time, airborne bombs) as the per-event engine has it. (With
+    events=batched too: the collisions and deposits in one message per tick, from both paths.)"""
     scene = scene_of(name)
-    config = StreamConfig(scene=scene, seed=scene.seed, state_rate=20.0, marker_rate=5.0)
+    config = StreamConfig(scene=scene, seed=scene.seed, state_rate=20.0, marker_rate=5.0, events=events)
     batched, per_event = EruptionStream(config), EruptionStream(dataclasses.replace(config, batched=False))
     assert batched.batched is not None and per_event.batched is None
     items = 0
@@ -124,12 +126,13 @@ def test_batched_stamps_and_records_are_the_scalar_ones():
         wire.stamps(np.array([1.0, -1.0]))
 
 
-@pytest.mark.parametrize("extra", [[], ["air={}", "air.wind.speed=8"]], ids=["vacuum", "air"])
-def test_thermal_frames_from_the_array_replay_are_the_per_event_ones(extra):
+@pytest.mark.parametrize("extra, events", [([], "each"), (["air={}", "air.wind.speed=8"], "each"), ([], "batched")],
+                         ids=["vacuum", "air", "batched events"])
+def test_thermal_frames_from_the_array_replay_are_the_per_event_ones(extra, events):
     """A camera takes each frame's state from the replay after the events handed out so far, as from
     the stepped engine: the same frames, interleaved at the same places."""
     scene = load_scene(resolve_scene_path("stromboli_thermal"), ["bursts.last_burst_time=0.5", *extra])
-    config = StreamConfig(scene=scene, seed=3, state_rate=10.0, marker_rate=5.0)
+    config = StreamConfig(scene=scene, seed=3, state_rate=10.0, marker_rate=5.0, events=events)
     batched, per_event = EruptionStream(config), EruptionStream(dataclasses.replace(config, batched=False))
     assert batched.batched is not None
     a, b = list(batched.messages()), list(per_event.messages())
@@ -139,8 +142,9 @@ def test_thermal_frames_from_the_array_replay_are_the_per_event_ones(extra):
 
 
 @pytest.mark.parametrize("options", [dict(publish_clock=False, frame_id="a_frame"), dict(collisions=False),
-                                     dict(state_rate=3.0, marker_rate=50.0), dict(state_rate=200.0)],
-                         ids=["no clock, frame id", "no collisions", "slow ticks", "fast ticks"])
+                                     dict(state_rate=3.0, marker_rate=50.0), dict(state_rate=200.0),
+                                     dict(events="batched", state_rate=3.0, frame_id="odd")],
+                         ids=["no clock, frame id", "no collisions", "slow ticks", "fast ticks", "batched events"])
 def test_the_batched_stream_follows_every_stream_option(options):
     scene = scene_of("vacuum")
     config = StreamConfig(scene=scene, seed=scene.seed, **options)

@@ -59,7 +59,7 @@ def _typestore():
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
-    for name in ("Burst", "Collision", "Deposit"):
+    for name in ("Burst", "Collision", "Deposit", "Collisions", "Deposits"):
         type_name = f"ballistic_sim_msgs/msg/{name}"
         store.register(get_types_from_msg(full_text(type_name).split("\n" + "=" * 80)[0], type_name))
     return store
@@ -137,6 +137,39 @@ def test_deposit(t, i, frame_id, position, velocity, n):
     initial = bombs(40)
     event = DepositEvent(t=t, id=i, position=position, velocity=velocity)
     check(wire.deposit(event, wire.BombTable(initial), n, frame_id), conv.deposit_msg(event, initial, n, frame_id))
+
+
+collision_events = st.builds(
+    lambda t, i, j, v, scalars, same_burst: CollisionEvent(
+        t=t, i=i, j=j, point=v[0], normal=v[1], normal_speed=scalars[0], energy_lost=scalars[1], restitution=scalars[2],
+        same_burst=same_burst, position_i=v[2], position_j=v[3], velocity_before_i=v[4], velocity_before_j=v[5],
+        velocity_i=v[6], velocity_j=v[7]),
+    times, st.integers(0, 2**32 - 1), st.integers(0, 2**32 - 1), st.lists(vectors, min_size=8, max_size=8),
+    st.lists(floats, min_size=3, max_size=3), st.booleans())
+
+
+@HYPOTHESIS
+@given(times, st.lists(collision_events, max_size=5), frame_ids)
+def test_collision_batch(t, events, frame_id):
+    """Batches of every length (none, one: the first element aligned after the count, then the rest
+    at their own phase), frame ids of every length mod 8."""
+    data = wire.collision_batch(t, *wire.collision_rows(events), frame_id)
+    check(data, conv.collisions_msg(t, events, frame_id))
+    assert wire.batch_length(data) == len(events)
+
+
+@HYPOTHESIS
+@given(times, st.lists(st.tuples(times, st.integers(0, 39), vectors, vectors, st.integers(0, 2**32 - 1)), max_size=5),
+       frame_ids)
+def test_deposit_batch(t, landings, frame_id):
+    initial = bombs(40)
+    events = [(DepositEvent(t=te, id=i, position=p, velocity=v), n) for te, i, p, v, n in landings]
+    ids = np.array([e.id for e, _ in events], dtype=np.int64)
+    position, velocity = (np.array([getattr(e, f) for e, _ in events]).reshape(-1, 3) for f in ("position", "velocity"))
+    data = wire.deposit_batch(t, np.array([e.t for e, _ in events]), ids, position, velocity, wire.BombTable(initial),
+                              np.array([n for _, n in events], dtype=np.int64), frame_id)
+    check(data, conv.deposits_msg(t, events, initial, frame_id))
+    assert wire.batch_length(data) == len(events)
 
 
 def tick_of(initial: InitialState, n: int, t: float = 1.5, seed: int = 1) -> StateTick:

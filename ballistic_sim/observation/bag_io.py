@@ -26,6 +26,7 @@ import yaml
 
 from ..io.outputs import output_file
 from ..recording import RecordingError
+from ..recording.events import event_topics, read_events
 from ..ros.conversions import camera_info_msg, image_msg
 from ..ros.conversions import to_ns as stamp_ns
 from .camera_info import CameraInfo
@@ -119,7 +120,7 @@ def read_contents(rec) -> MCAPContents:
     c = MCAPContents(rec.path, topics, dict(rec.metadata), rec.trouble)
     c.image_topics = sorted(n for n, ty in topics.items() if ty == IMAGE_TYPE)
     c.tracks_topics = sorted(n for n, ty in topics.items() if ty == TRACKS_TYPE)
-    c.has_deposits = any(ty == DEPOSIT_TYPE for ty in topics.values())
+    c.has_deposits = bool(event_topics(rec, DEPOSIT_TYPE))
     return c
 
 
@@ -302,7 +303,8 @@ def write_tracks_file(rec, out, image_topic: str, table: dict, kelvin_per_count:
     info_topic, out_topic = camera_info_topic(image_topic), tracks_topic(image_topic)
     metadata = dict(rec.metadata)
     copy = [t for t in (info_topic,) if t in rec.topics]
-    copy += [n for n, i in rec.topics.items() if i.type_name == DEPOSIT_TYPE]
+    deposits = event_topics(rec, DEPOSIT_TYPE)
+    copy += deposits
     types = {n: rec.topics[n].type_name for n in copy}
     with output_file(out, "--out") as target, BagWriter(target, compression) as bag:
         if "ballistic_sim" in metadata:
@@ -315,7 +317,7 @@ def write_tracks_file(rec, out, image_topic: str, table: dict, kelvin_per_count:
         obs.setdefault("source", "track")
         bag.add_metadata("observation", obs)
         for n in copy:
-            bag.add_topic(n, types[n], [EVENT_QOS if types[n] == DEPOSIT_TYPE else STREAM_QOS])
+            bag.add_topic(n, types[n], [EVENT_QOS if n in deposits else STREAM_QOS])
         bag.add_topic(out_topic, TRACKS_TYPE, [STREAM_QOS])
         pending = list(tracks_messages(table, frame_id))
         for m in rec.messages(copy):
@@ -339,9 +341,6 @@ def read_tracks(rec, topic: str) -> dict:
 
 
 def read_deposit_distances(rec) -> np.ndarray | None:
-    from ballistic_sim_msgs.msg import Deposit
-
-    names = [n for n, i in rec.topics.items() if i.type_name == DEPOSIT_TYPE]
-    if not names:
+    if not event_topics(rec, DEPOSIT_TYPE):
         return None
-    return np.array([rec.decode(m, Deposit).distance for m in rec.messages(names)], float)
+    return np.array([d.distance for _, d in read_events(rec, DEPOSIT_TYPE)], float)

@@ -11,6 +11,8 @@ import yaml
 from ..errors import UserError
 
 COMPRESSIONS = ("zstd", "lz4", "none")  # MCAP chunk compressions (bag.py maps them to mcap's types)
+# How a stream carries collisions and deposits: a message per event, or per state tick (ros/topics.py)
+EVENTS = ("each", "batched")
 
 
 class RecordingError(UserError):

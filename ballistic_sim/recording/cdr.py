@@ -15,7 +15,8 @@ ENCAPSULATION = 4  # CDR header: representation id (2 bytes) + options (2 bytes)
 # type -> byte offset of the first builtin_interfaces/Time, counted from the start of the payload
 STAMP_FIRST = {"rosgraph_msgs/msg/Clock", "sensor_msgs/msg/PointCloud2", "sensor_msgs/msg/Image",
                "sensor_msgs/msg/CameraInfo", "ballistic_sim_msgs/msg/Burst", "ballistic_sim_msgs/msg/Collision",
-               "ballistic_sim_msgs/msg/Deposit", "ballistic_sim_msgs/msg/EruptionStatus",
+               "ballistic_sim_msgs/msg/Deposit", "ballistic_sim_msgs/msg/Collisions",
+               "ballistic_sim_msgs/msg/Deposits", "ballistic_sim_msgs/msg/EruptionStatus",
                "ballistic_sim_msgs/msg/Tracks"}
 
 

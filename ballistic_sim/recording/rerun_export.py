@@ -84,13 +84,18 @@ class _Collected:
 
 
 def _collect(recording: Recording) -> _Collected:
-    from ballistic_sim_msgs.msg import Burst, Collision, Deposit
+    from ballistic_sim_msgs.msg import Burst, Collision, Collisions, Deposit, Deposits
     from sensor_msgs.msg import PointCloud2
     from std_msgs.msg import String
 
     c = _Collected()
+    def each(field: str, add):  # a batch of events (events:=batched), each as its own message
+        return lambda batch: [add(e) for e in getattr(batch, field)]
+
     handlers = {topics.PARTICLES.name: (PointCloud2, c.tick), topics.COLLISIONS.name: (Collision, c.collision),
                 topics.DEPOSITS.name: (Deposit, c.deposit), topics.BURSTS.name: (Burst, c.burst),
+                topics.COLLISION_BATCHES.name: (Collisions, each("collisions", c.collision)),
+                topics.DEPOSIT_BATCHES.name: (Deposits, each("deposits", c.deposit)),
                 topics.SCENE.name: (String, c.scene_text)}
     handlers.update({name: (Image, functools.partial(c.image, name)) for name, info in recording.topics.items()
                      if info.type_name == "sensor_msgs/msg/Image"})

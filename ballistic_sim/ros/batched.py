@@ -39,7 +39,13 @@ class BatchedItems:
 
     # -- progress, as SteppedRun / Timeline ------------------------------------------------------------
     def airborne_state(self, t: float):
-        return self.replay.airborne_state(t, self.processed)
+        """The state after the events handed out so far; events=batched, where collisions and deposits
+        wait for their tick, after every event at or before ``t`` (the Timeline's rule, as a thermal
+        frame between two ticks needs it)."""
+        processed = self.processed
+        if self.config.events != "each":
+            processed = max(processed, int(np.searchsorted(self.replay.t_events, t, side="right")))
+        return self.replay.airborne_state(t, processed)
 
     @property
     def done(self) -> bool:
@@ -64,18 +70,22 @@ class BatchedItems:
     def _fill(self) -> None:
         chunk = self.replay.chunk(self.max_rows)
         c, r = self.config, self.replay.run
-        events = self._event_messages(chunk.e0, chunk.e1)
+        each = c.events == "each"
+        events = self._event_messages(chunk.e0, chunk.e1, each)
         rows = wire.cloud_rows_of(chunk.ids, chunk.position, chunk.velocity, self.bombs, chunk.n_collisions)
         clocks = wire.clocks(chunk.t) if c.publish_clock else None
         e = chunk.e0
         for j, k in enumerate(chunk.tick.tolist()):
             before = int(chunk.events_before[j])
             for n in range(e, before):
-                self._items.append(([events[n - chunk.e0]], n + 1))
-            e = before
+                if events[n - chunk.e0] is not None:  # batched: only the bursts
+                    self._items.append(([events[n - chunk.e0]], n + 1))
             t = float(chunk.t[j])
             a, b = chunk.offsets[j], chunk.offsets[j + 1]
             out = [(t, topics.CLOCK, clocks[j])] if clocks is not None else []
+            if not each:
+                out += self._batches(t, e, before)
+            e = before
             out.append((t, topics.PARTICLES, wire.point_cloud(t, rows[a:b], c.frame_id)))
             if chunk.final[j] or k % self.marker_every == 0:
                 self._mark(before)
@@ -97,28 +107,55 @@ class BatchedItems:
             self.markers.collided(r.collision_rows[hits, L.R_POINT:L.R_POINT + 3], pairs[:, 0], pairs[:, 1])
         self._marked = upto
 
-    def _event_messages(self, e0: int, e1: int) -> list:
-        """(t, topic, bytes) of the log's events [e0, e1), in order."""
-        rep, r, c, bombs = self.replay, self.replay.run, self.config, self.bombs
+    def _event_messages(self, e0: int, e1: int, each: bool) -> list:
+        """(t, topic, bytes) of the log's events [e0, e1), in order; without ``each`` only the bursts'
+        (None in the place of the rest)."""
+        rep, c, bombs = self.replay, self.config, self.bombs
         kind, ref, t = rep.kind[e0:e1], rep.ref[e0:e1], rep.t_events[e0:e1]
         out = [None] * (e1 - e0)
-        hits = np.flatnonzero(kind == L.COLLISION)
-        if len(hits):
-            rows, pairs = r.collision_rows[ref[hits]], r.collision_pairs[ref[hits]]
-            same = bombs.burst.take(pairs[:, 0]) == bombs.burst.take(pairs[:, 1])
-            for n, data in zip(hits.tolist(), wire.collisions(t[hits], pairs, rows, same, c.frame_id)):
-                out[n] = (float(t[n]), topics.COLLISIONS, data)
-        landed = np.flatnonzero(kind == L.DEPOSIT)
-        if len(landed):
-            ids = ref[landed]
-            land = r.landing[ids]
-            messages = wire.deposits(t[landed], ids, land[:, L.L_POS:L.L_POS + 3], land[:, L.L_VEL:L.L_VEL + 3],
-                                     bombs, r.n_collisions.take(ids), c.frame_id)
-            for n, data in zip(landed.tolist(), messages):
-                out[n] = (float(t[n]), topics.DEPOSITS, data)
+        if each:
+            hits = np.flatnonzero(kind == L.COLLISION)
+            if len(hits):
+                for n, data in zip(hits.tolist(), wire.collisions(t[hits], *self._collisions(ref[hits]), c.frame_id)):
+                    out[n] = (float(t[n]), topics.COLLISIONS, data)
+            landed = np.flatnonzero(kind == L.DEPOSIT)
+            if len(landed):
+                ids, position, velocity, n_col = self._landings(ref[landed])
+                messages = wire.deposits(t[landed], ids, position, velocity, bombs, n_col, c.frame_id)
+                for n, data in zip(landed.tolist(), messages):
+                    out[n] = (float(t[n]), topics.DEPOSITS, data)
         engine = self.compiled
         for n in np.flatnonzero(kind == L.BURST).tolist():
             k = int(ref[n])
             event = BurstEvent(t=float(t[n]), burst=k, ids=engine._members[engine._mstart[k]:engine._mstart[k + 1]])
             out[n] = (event.t, topics.BURSTS, wire.burst(event, bombs, c.frame_id))
         return out
+
+    def _batches(self, t: float, e0: int, e1: int) -> list:
+        """events=batched: the collisions and the deposits of the log's events [e0, e1) as one message
+        each, published at the tick ``t`` (none for none)."""
+        rep, c = self.replay, self.config
+        kind, ref, times = rep.kind[e0:e1], rep.ref[e0:e1], rep.t_events[e0:e1]
+        out = []
+        hits = kind == L.COLLISION
+        if hits.any():
+            out.append((t, topics.COLLISION_BATCHES,
+                        wire.collision_batch(t, times[hits], *self._collisions(ref[hits]), c.frame_id)))
+        landed = kind == L.DEPOSIT
+        if landed.any():
+            ids, position, velocity, n_col = self._landings(ref[landed])
+            out.append((t, topics.DEPOSIT_BATCHES, wire.deposit_batch(t, times[landed], ids, position, velocity,
+                                                                      self.bombs, n_col, c.frame_id)))
+        return out
+
+    def _collisions(self, rows: np.ndarray) -> tuple:
+        """(pairs, rows, same_burst) of the run's collision rows ``rows``."""
+        r, burst = self.replay.run, self.bombs.burst
+        pairs = r.collision_pairs[rows]
+        return pairs, r.collision_rows[rows], burst.take(pairs[:, 0]) == burst.take(pairs[:, 1])
+
+    def _landings(self, ids: np.ndarray) -> tuple:
+        """(ids, position, velocity) of the landings of bombs ``ids``; then their collision counts."""
+        r = self.replay.run
+        land = r.landing[ids]
+        return ids, land[:, L.L_POS:L.L_POS + 3], land[:, L.L_VEL:L.L_VEL + 3], r.n_collisions.take(ids)

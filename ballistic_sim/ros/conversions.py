@@ -10,7 +10,7 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ballistic_sim_msgs.msg import Burst, Collision, Deposit
+from ballistic_sim_msgs.msg import Burst, Collision, Collisions, Deposit, Deposits
 
 from ..physics.engine import BurstEvent, CollisionEvent, DepositEvent
 from ..physics.sampling import InitialState
@@ -19,7 +19,8 @@ from . import markers
 from .wire import CLOUD_DTYPE, CLOUD_FIELDS, IMAGE_DTYPES, IMPACT_FIELDS, THERMAL_FRAME_ID, impact, stamp
 
 __all__ = ["CLOUD_DTYPE", "CLOUD_FIELDS", "IMAGE_DTYPES", "to_time", "to_ns", "to_seconds", "header",
-           "clock", "burst_msg", "collision_msg", "deposit_msg", "point_cloud", "cloud_to_array", "image_msg",
+           "clock", "burst_msg", "collision_msg", "deposit_msg", "collisions_msg", "deposits_msg", "point_cloud",
+           "cloud_to_array", "image_msg",
            "camera_info_msg", "image_to_array", "marker_array", "delete_all", "THERMAL_FRAME_ID"]
 
 
@@ -80,6 +81,15 @@ def deposit_msg(event: DepositEvent, initial: InitialState, n_collisions: int, f
     return Deposit(header=header(event.t, frame_id), id=event.id, position=_point(event.position),
                    velocity=_vector(event.velocity), n_collisions=int(n_collisions),
                    **dict(zip(IMPACT_FIELDS, impact(event, initial))))
+
+
+def collisions_msg(t: float, events: list[CollisionEvent], frame_id: str) -> Collisions:
+    return Collisions(header=header(t, frame_id), collisions=[collision_msg(e, frame_id) for e in events])
+
+
+def deposits_msg(t: float, landings: list[tuple[DepositEvent, int]], initial: InitialState, frame_id: str) -> Deposits:
+    """``landings``: (event, the bomb's collision count)."""
+    return Deposits(header=header(t, frame_id), deposits=[deposit_msg(e, initial, n, frame_id) for e, n in landings])
 
 
 # -- PointCloud2 ----------------------------------------------------------------------------------

@@ -50,6 +50,7 @@ class Settings:
     wait_for_subscribers: int
     engine: str
     wait_for_topics: tuple[str, ...]  # the topics wait_for_subscribers counts on
+    events: str = "each"
 
 
 PARAMETERS = {  # name: (default, type)
@@ -65,14 +66,13 @@ PARAMETERS = {  # name: (default, type)
     "wait_for_subscribers": (0, int),
     "engine": ("compiled", str),  # or "python", the reference engine (same messages, ~100x slower)
     "wait_for_topics": (None, list),  # unset or []: every data topic
+    "events": ("each", str),  # or "batched": collisions and deposits one message per state tick (topics.py)
 }
 
 
-def data_topics(scene: Scene, publish_clock: bool) -> list[topics.Topic]:
+def data_topics(scene: Scene, publish_clock: bool, events: str = "each") -> list[topics.Topic]:
     """What the node streams for this scene: every topic but the latched scene and status."""
-    return [t for t in topics.ERUPTION_TOPICS if t not in (topics.SCENE, topics.STATUS)
-            and (publish_clock or t is not topics.CLOCK)
-            and (scene.camera is not None or t not in (topics.THERMAL_IMAGE, topics.THERMAL_INFO))]
+    return topics.data_topics(scene.camera is not None, publish_clock, events)
 
 
 KIND_NAMES = {str: "a string", int: "an integer", float: "a number", bool: "true or false",
@@ -107,6 +107,8 @@ def parse_settings(values: dict) -> Settings:
         raise ParameterError(f"parameter 'wait_for_subscribers': expected >= 0, got {values['wait_for_subscribers']}")
     if values["engine"] not in ENGINES:
         raise ParameterError(f"parameter 'engine': expected one of {', '.join(ENGINES)}, got {values['engine']!r}")
+    if values["events"] not in topics.EVENTS:
+        raise ParameterError(f"parameter 'events': expected one of {', '.join(topics.EVENTS)}, got {values['events']!r}")
     if not values["frame_id"].strip():
         raise ParameterError("parameter 'frame_id': expected a non-empty frame name")
     path = resolve_scene_path(values["scene"])
@@ -116,7 +118,7 @@ def parse_settings(values: dict) -> Settings:
             scene = apply_overrides(scene, [f"seed={values['seed']}"], str(path))
     except SceneError as e:
         raise ParameterError(f"parameter 'scene': {e}") from None
-    streamed = [t.name for t in data_topics(scene, values["publish_clock"])]
+    streamed = [t.name for t in data_topics(scene, values["publish_clock"], values["events"])]
     unknown = [name for name in values["wait_for_topics"] if name not in streamed]
     if unknown:
         raise ParameterError(f"parameter 'wait_for_topics': {', '.join(unknown)} not streamed by this node "
@@ -127,7 +129,7 @@ def parse_settings(values: dict) -> Settings:
                     publish_clock=values["publish_clock"], frame_id=values["frame_id"],
                     collisions=values["collisions"], loop=values["loop"],
                     wait_for_subscribers=values["wait_for_subscribers"], engine=values["engine"],
-                    wait_for_topics=tuple(values["wait_for_topics"] or streamed))
+                    wait_for_topics=tuple(values["wait_for_topics"] or streamed), events=values["events"])
 
 
 class EruptionNode(Node):
@@ -140,7 +142,7 @@ class EruptionNode(Node):
         self.settings = parse_settings({name: self.get_parameter(name).value for name in PARAMETERS})
         s = self.settings
         self.pubs = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in topics.ERUPTION_TOPICS
-                     if t is not topics.CLOCK or s.publish_clock}
+                     if t in (topics.SCENE, topics.STATUS) or t in data_topics(s.scene, s.publish_clock, s.events)}
         self.flow = AckWindow(self.pubs)  # never outrun reliable subscribers: lossless, bounded memory
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
@@ -159,7 +161,8 @@ class EruptionNode(Node):
         self.seed = seed
         self.stream = EruptionStream(StreamConfig(
             scene=s.scene, seed=seed, collisions=s.collisions, state_rate=s.state_rate,
-            marker_rate=s.marker_rate, frame_id=s.frame_id, publish_clock=s.publish_clock, engine=s.engine))
+            marker_rate=s.marker_rate, frame_id=s.frame_id, publish_clock=s.publish_clock, engine=s.engine,
+            events=s.events))
         self.engine = self.stream.engine
         self.initial = self.stream.initial
         self.timeline = self.stream.timeline

@@ -31,7 +31,7 @@ from ..io.outputs import Outputs
 from ..recording import COMPRESSIONS, RUN_METADATA, run_metadata
 from ..recording.bag import BagWriter
 from ..recording.cdr import stamp_ns
-from . import topics
+from . import topics, wire
 from .lifecycle import StopRequest, init_ros, node_session, ros_errors, strip_ros_args
 
 
@@ -54,7 +54,8 @@ class RecorderNode(Node):
         self.window_s = window_s
         self.stop_when_finished = stop_when_finished
         self.done = False
-        self.received = {t.name: 0 for t in selected}
+        self.received = {t.name: 0 for t in selected}  # messages per topic
+        self.events_in = {t.name: 0 for t in (topics.BURSTS, topics.COLLISIONS, topics.DEPOSITS)}  # events per kind
         self._pending: list = []  # heap of (log_ns, arrival, topic, data, wall)
         self._unstamped: list = []  # waiting for the first stamp (latched messages at start-up)
         self._latest_ns: int | None = None
@@ -71,6 +72,10 @@ class RecorderNode(Node):
         def on_message(data: bytes) -> None:
             now = self._last_arrival = time.monotonic()
             self.received[topic.name] += 1
+            if topic.name in topics.BATCHES:  # the events it holds count as the per-event topic's
+                self.events_in[topics.BATCHES[topic.name].name] += wire.batch_length(data)
+            elif topic.name in self.events_in:
+                self.events_in[topic.name] += 1
             if not self.bag.has_topic(topic.name):
                 offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic.name)] or [topic.qos]
                 self.bag.add_topic(topic.name, topic.type_name, offered)
@@ -112,10 +117,12 @@ class RecorderNode(Node):
                 self.done = True
 
     def _all_events_in(self) -> bool:
-        s, got = self._final_status, self.received
+        s, got = self._final_status, self.events_in
         want = {topics.BURSTS.name: s.bursts_done, topics.COLLISIONS.name: s.collisions,
                 topics.DEPOSITS.name: s.deposited}
-        return all(got.get(name, n) >= n for name, n in want.items())
+        recorded = {name for name in self._topics if name in want} | \
+            {topics.BATCHES[name].name for name in self._topics if name in topics.BATCHES}
+        return all(got[name] >= n for name, n in want.items() if name in recorded)
 
     def completion(self, signum: int | None) -> tuple[bool, str]:
         """(complete, why): the eruption finished and every event it reported arrived, or how far it got."""

@@ -16,7 +16,7 @@ from typing import Iterator
 
 import numpy as np
 
-from ..physics.engine import BurstEvent, CollisionEvent, Engine, EngineConfig
+from ..physics.engine import BurstEvent, CollisionEvent, DepositEvent, Engine, EngineConfig
 from ..physics.memory import require_memory
 from ..physics.sampling import sample
 from ..physics.scene import Scene, as_run, scene_yaml
@@ -42,10 +42,12 @@ class StreamConfig:
     engine: str = "compiled"  # or "python" (the reference engine): the same messages either way
     render_threads: int = 0  # thermal frames render on this many threads (0: one per CPU); the same frames
     batched: bool = True  # compiled: replay the run as arrays (ros/batched.py); the same bytes
+    events: str = "each"  # or "batched": collisions and deposits in one message per state tick (topics.EVENTS)
 
     def __post_init__(self):
         if self.engine not in ENGINES:
             raise ValueError(f"engine must be one of {ENGINES}, got {self.engine!r}")
+        topics.unused_event_topics(self.events)  # raises for an unknown setting
 
     def make_engine(self, initial):
         """The engine that runs the eruption, stepped event by event."""
@@ -101,6 +103,48 @@ class _ThermalCamera:
                 (t, topics.THERMAL_INFO, wire.camera_info(t, self.camera.camera_info, wire.THERMAL_FRAME_ID))]
 
 
+class _HeldEvents:
+    """events=batched, event by event: the Timeline's bursts and ticks as its items, the collisions and
+    deposits between them taken as they come and ``held`` for the next tick's batches (never one after
+    the next thermal frame's time, ``until()``: the frame is due first and sees the state after exactly
+    the events at or before it, as without batching)."""
+
+    def __init__(self, timeline: Timeline, engine, markers: MarkerBook, until):
+        self.timeline, self.engine, self.markers, self.until = timeline, engine, markers, until
+        self.held: tuple[list, list] = ([], [])  # collisions, (deposit, its bomb's collision count)
+        self._next = None  # the next item, taken from the timeline
+        self.last_time = timeline.last_time
+
+    def _take_events(self) -> None:
+        """Hold the collisions and deposits that come next, up to the next burst or tick (``_next``)."""
+        while self._next is None and not self.timeline.done and self.timeline.peek_time() <= self.until():
+            item = self.timeline.next()
+            if isinstance(item, CollisionEvent):
+                self.held[0].append(item)
+            elif isinstance(item, DepositEvent):
+                self.held[1].append((item, int(self.engine.n_collisions[item.id])))
+            else:
+                self._next = item
+                continue
+            self.markers.on_event(item)
+
+    def peek_time(self) -> float:
+        self._take_events()
+        return self._next.t if self._next is not None else self.timeline.peek_time()
+
+    @property
+    def done(self) -> bool:
+        return self._next is None and self.timeline.done
+
+    def next(self):
+        """The next burst or tick (None at the end); called when no frame is due before it."""
+        self._take_events()
+        item, self._next = self._next, None
+        if item is not None:
+            self.last_time = item.t
+        return item
+
+
 MAX_AHEAD = 10_000  # items produced ahead of the consumer while frames render
 
 
@@ -124,6 +168,8 @@ class EruptionStream:
         else:
             self.engine = config.make_engine(self.initial)
             self.timeline = Timeline(self.engine, config.state_rate)
+            if config.events == "batched":
+                self.timeline = _HeldEvents(self.timeline, self.engine, self.markers, self._next_frame_time)
         self.counts = {"bursts": 0, "collisions": 0, "deposits": 0}
         self.thermal = (_ThermalCamera(config.scene, self.initial, config.seed, self.engine.origin,
                                        config.render_threads)
@@ -142,6 +188,9 @@ class EruptionStream:
             return BatchedItems(self.initial, c, self.bombs, self.markers, self._marker_every)
         except NotReplayable:
             return None
+
+    def _next_frame_time(self) -> float:
+        return np.inf if self.thermal is None else self.thermal.next_time
 
     def _frame_due(self) -> bool:
         """A frame at t is due once every item at or before t is out; the last one at the last event."""
@@ -189,8 +238,9 @@ class EruptionStream:
         return self._hand_out(out)
 
     def _hand_out(self, out: list) -> list:
-        if len(out) == 1 and (name := _COUNTED.get(out[0][1].name)):
-            self.counts[name] += 1
+        for _, topic, data in out:
+            if name := _COUNTED.get(topic.name):
+                self.counts[name] += wire.batch_length(data) if topic.name in topics.BATCHES else 1
         return out
 
     def _produce(self) -> list:
@@ -208,6 +258,7 @@ class EruptionStream:
             return []
         if isinstance(item, StateTick):  # /clock on the sim-time grid: per event it would be 8e4 Hz at 2e5 bombs
             out = [(item.t, topics.CLOCK, wire.clock(item.t))] if c.publish_clock else []
+            out += self._batches(item.t)
             n_col = self.engine.n_collisions
             rows = wire.cloud_rows(item, self.bombs, n_col)
             out.append((item.t, topics.PARTICLES, wire.point_cloud(item.t, rows, c.frame_id)))
@@ -223,6 +274,25 @@ class EruptionStream:
         n = int(self.engine.n_collisions[item.id])
         return [(item.t, topics.DEPOSITS, wire.deposit(item, self.bombs, n, c.frame_id))]
 
+    def _batches(self, t: float) -> list:
+        """events=batched: the held collisions and deposits as one message each (none if there are none)."""
+        if self.config.events == "each":
+            return []
+        hits, landed = self.timeline.held
+        out = []
+        if hits:
+            times, pairs, rows, same = wire.collision_rows(hits)
+            out.append((t, topics.COLLISION_BATCHES, wire.collision_batch(t, times, pairs, rows, same,
+                                                                          self.config.frame_id)))
+        if landed:
+            ids = np.array([e.id for e, _ in landed], dtype=np.int64)
+            out.append((t, topics.DEPOSIT_BATCHES, wire.deposit_batch(
+                t, np.array([e.t for e, _ in landed]), ids, np.array([e.position for e, _ in landed]),
+                np.array([e.velocity for e, _ in landed]), self.bombs, np.array([n for _, n in landed]),
+                self.config.frame_id)))
+        self.timeline.held = ([], [])
+        return out
+
     def messages(self) -> Iterator[tuple[float, topics.Topic, bytes]]:
         """Everything, in publication order: the scene, then every item's messages."""
         yield self.scene_message()
@@ -230,4 +300,5 @@ class EruptionStream:
             yield from out
 
 
-_COUNTED = {topics.BURSTS.name: "bursts", topics.COLLISIONS.name: "collisions", topics.DEPOSITS.name: "deposits"}
+_COUNTED = {topics.BURSTS.name: "bursts", topics.COLLISIONS.name: "collisions", topics.DEPOSITS.name: "deposits",
+            topics.COLLISION_BATCHES.name: "collisions", topics.DEPOSIT_BATCHES.name: "deposits"}

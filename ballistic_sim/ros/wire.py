@@ -70,6 +70,12 @@ def pack_many(layout: struct.Struct, n: int, *columns, pad: int = 0) -> list[byt
     """``[layout.pack(*values) + bytes(pad) for values in zip(*columns)]`` as one array: each column an
     array of ``n`` values (or one value for all), or a 2-D array standing for as many consecutive
     values as it has columns."""
+    data, size = _records(layout, n, *columns, pad=pad).tobytes(), layout.size + pad
+    return [data[i:i + size] for i in range(0, len(data), size)]
+
+
+def _records(layout: struct.Struct, n: int, *columns, pad: int = 0) -> np.ndarray:
+    """``pack_many``'s records as one array (``n`` of them, each ``layout.size + pad`` bytes)."""
     dtype = _record_dtype(layout.format, pad)
     records = np.zeros(n, dtype)
     names = iter(dtype.names)
@@ -79,8 +85,7 @@ def pack_many(layout: struct.Struct, n: int, *columns, pad: int = 0) -> list[byt
             records[next(names)] = part
     if next(names, None) is not None:
         raise ValueError(f"{layout.format}: fewer values than fields")
-    data, size = records.tobytes(), dtype.itemsize
-    return [data[i:i + size] for i in range(0, len(data), size)]
+    return records
 
 
 class CdrWriter:
@@ -262,13 +267,67 @@ def _stamped_many(fmt: str, t: np.ndarray, frame_id: str, *columns) -> list[byte
     return pack_many(layout, len(t), ENCAPSULATION, *stamps(t), len(frame), frame, *columns)
 
 
+def _collision_columns(pairs, rows, same_burst) -> tuple:
+    from ..physics.compiled import layout as L
+
+    return pairs, rows[:, L.R_POINT:L.R_CR + 1], same_burst, rows[:, L.R_VBEFORE_I:L.R_V_J + 3]
+
+
 def collisions(t, pairs, rows, same_burst, frame_id: str) -> list[bytes]:
     """``collision`` of each of the compiled engine's collision ``rows`` (layout's R_ columns) with
     its ``pairs`` (i, j), from the arrays."""
+    return _stamped_many("2I9d?12d", t, frame_id, *_collision_columns(pairs, rows, same_burst))
+
+
+def collision_rows(events) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t, pairs, rows, same_burst) of CollisionEvents, rows in the compiled engine's R_ columns (the
+    ones a message carries): what ``collisions`` and ``collision_batch`` take."""
     from ..physics.compiled import layout as L
 
-    return _stamped_many("2I9d?12d", t, frame_id, pairs, rows[:, L.R_POINT:L.R_CR + 1], same_burst,
-                         rows[:, L.R_VBEFORE_I:L.R_V_J + 3])
+    rows = np.zeros((len(events), L.R_V_J + 3))
+    for k, e in enumerate(events):
+        rows[k, L.R_POINT:L.R_CR + 1] = (*e.point, *e.normal, e.normal_speed, e.energy_lost, e.restitution)
+        rows[k, L.R_VBEFORE_I:L.R_V_J + 3] = (*e.velocity_before_i, *e.velocity_before_j, *e.velocity_i,
+                                              *e.velocity_j)
+    pairs = np.array([(e.i, e.j) for e in events], dtype=np.int64).reshape(-1, 2)
+    return (np.array([e.t for e in events], float), pairs, rows,
+            np.array([e.same_burst for e in events], dtype=bool))
+
+
+def _stamped_sequence(t: float, frame_id: str, fmt: str, times, *columns) -> bytes:
+    """A batch: a std_msgs/Header at ``t``, then a sequence of messages of one stamped type (each a
+    std_msgs/Header at its own time in ``times`` and the primitives ``fmt``, as ``_stamped`` packs
+    them), from columns of one value per element. Elements are aligned where the sequence puts them:
+    the first after the count, every later one where the one before it ends (the same phase each
+    time, for a type that ends on a float64), so all but the first are one record array."""
+    n = len(times)
+    w = CdrWriter().header(t, frame_id).put("I", n)
+    frame = frame_id.encode() + b"\x00"
+    fmt = f"iII{len(frame)}s{fmt}"
+    columns = (*stamps(times), len(frame), frame, *columns)
+    for part in (slice(0, 1), slice(1, n)):
+        count = len(range(n)[part])
+        if not count:
+            break
+        layout = _layout(fmt, w.phase)
+        if part.start and (w.phase + layout.size) % 8 != w.phase:
+            raise AssertionError(f"{fmt}: elements do not repeat at one phase")
+        cut = [c if np.ndim(c) == 0 else np.asarray(c)[part] for c in columns]
+        w.raw(_records(layout, count, *cut).tobytes(), w.phase)
+    return w.bytes()
+
+
+def collision_batch(t: float, times, pairs, rows, same_burst, frame_id: str) -> bytes:
+    """ballistic_sim_msgs/Collisions published at ``t``: ``collision`` of each row, as ``collisions``
+    takes them."""
+    return _stamped_sequence(t, frame_id, "2I9d?12d", times, *_collision_columns(pairs, rows, same_burst))
+
+
+def batch_length(data: bytes) -> int:
+    """The number of elements in a batch message's bytes (Collisions, Deposits: a std_msgs/Header then
+    the sequence)."""
+    (frame_length,) = struct.unpack_from("<I", data, 4 + 8)
+    return struct.unpack_from("<I", data, 4 + (12 + frame_length + 3 & ~3))[0]
 
 
 IMPACT_FIELDS = ("burst", "diameter", "mass", "impact_speed", "impact_energy", "distance", "t_eject")
@@ -295,12 +354,23 @@ def deposits(t, ids, position, velocity, bombs: "BombTable", n_collisions, frame
     """``deposit`` of each landing (bomb ``ids`` at ``position`` with ``velocity``), from the arrays.
     Speed and distance per landing with ``impact``'s own functions (np.dot, math.hypot: a vectorised
     norm may round differently)."""
+    return _stamped_many("2I11dId", t, frame_id, *_deposit_columns(ids, position, velocity, bombs, n_collisions))
+
+
+def _deposit_columns(ids, position, velocity, bombs: "BombTable", n_collisions) -> tuple:
     speed = np.array([math.sqrt(float(v.dot(v))) for v in velocity])
     distance = np.array([math.hypot(x, y) for x, y in position[:, :2].tolist()])
     mass = bombs.mass.take(ids)
-    return _stamped_many("2I11dId", t, frame_id, ids, bombs.burst.take(ids), position, velocity,
-                         bombs.diameter.take(ids), mass, speed, 0.5 * mass * speed * speed, distance,
-                         n_collisions, bombs.t_eject.take(ids))
+    return (ids, bombs.burst.take(ids), position, velocity, bombs.diameter.take(ids), mass, speed,
+            0.5 * mass * speed * speed, distance, n_collisions, bombs.t_eject.take(ids))
+
+
+def deposit_batch(t: float, times, ids, position, velocity, bombs: "BombTable", n_collisions,
+                  frame_id: str) -> bytes:
+    """ballistic_sim_msgs/Deposits published at ``t``: ``deposit`` of each landing, as ``deposits``
+    takes them."""
+    return _stamped_sequence(t, frame_id, "2I11dId", times,
+                             *_deposit_columns(ids, position, velocity, bombs, n_collisions))
 
 
 # -- PointCloud2 ------------------------------------------------------------------------------------

@@ -9,7 +9,9 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Burst.msg"
   "msg/Collision.msg"
+  "msg/Collisions.msg"
   "msg/Deposit.msg"
+  "msg/Deposits.msg"
   "msg/EruptionStatus.msg"
   "msg/TrackPoint.msg"
   "msg/Tracks.msg"
