@@ -16,7 +16,7 @@ status counts arrived. Peak RSS of the node process comes from its rusage; the C
 is what it would sustain with a core of its own, a number a loaded machine disturbs far less.
 
     .venv/bin/python benchmarks/node_rtf.py [--scene config/stromboli_table2.yaml] [--set KEY=VALUE ...]
-        [--repeat 3] [--baseline DIR] [--json FILE]
+        [--repeat 3] [--baseline DIR] [--events each --events batched] [--json FILE]
 
 `--set bursts.particles_per_burst.mean=200` gives the 2e4-bomb scene, `=2000` the 2e5-bomb one.
 """
@@ -41,7 +41,7 @@ from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from ballistic_sim.physics.scene import dump_scene, load_scene  # noqa: E402
-from ballistic_sim.ros import topics  # noqa: E402
+from ballistic_sim.ros import topics, wire  # noqa: E402
 from ballistic_sim_msgs.msg import EruptionStatus  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,12 +49,14 @@ DATA = [t for t in topics.ERUPTION_TOPICS if t not in (topics.SCENE, topics.STAT
 DEADLINE_S = 1800.0
 
 
-def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None) -> dict:
-    """One run of the node (from ``tree``'s sources if given, else this package's)."""
+def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None, events: str = "each") -> dict:
+    """One run of the node (from ``tree``'s sources if given, else this package's), with ``events``
+    (the node's parameter; "each" is what a tree from before the parameter does)."""
     context = Context()
     rclpy.init(context=context)
     node = rclpy.create_node("rtf_bench", context=context)
     counts, nbytes = {}, {}
+    in_batches = {topics.COLLISIONS.name: 0, topics.DEPOSITS.name: 0}  # events received inside batches
     if subscribe_all:
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
         for t in DATA:
@@ -63,6 +65,8 @@ def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None) -> 
             def on_message(data, name=t.name):
                 counts[name] += 1
                 nbytes[name] += len(data)
+                if name in topics.BATCHES:
+                    in_batches[topics.BATCHES[name].name] += wire.batch_length(data)
             node.create_subscription(t.type, t.name, on_message, qos, raw=True)
     final = []
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -70,6 +74,8 @@ def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None) -> 
     executor = EventsExecutor(context=context)  # dispatches in C++: far cheaper per message
     executor.add_node(node)
     args = ["-p", f"scene:={scene_path}", "-p", "real_time_factor:=0.0"]
+    if events != "each":
+        args += ["-p", f"events:={events}"]
     if subscribe_all:
         args += ["-p", "wait_for_subscribers:=1"]
     start = time.monotonic()
@@ -88,9 +94,10 @@ def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None) -> 
             break
     # topics are independent streams: the final status can overtake the last events, so keep reading
     # until every event it counts has arrived (the node waits for acknowledgements before exiting)
-    events = {topics.BURSTS.name: "bursts_done", topics.COLLISIONS.name: "collisions",
+    wanted = {topics.BURSTS.name: "bursts_done", topics.COLLISIONS.name: "collisions",
               topics.DEPOSITS.name: "deposited"}
-    complete = lambda: all(counts[n] >= getattr(final[-1], f) for n, f in events.items())  # noqa: E731
+    got = lambda n: counts[n] + in_batches.get(n, 0)  # noqa: E731
+    complete = lambda: all(got(n) >= getattr(final[-1], f) for n, f in wanted.items())  # noqa: E731
     while subscribe_all and final and not complete() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
     status, usage = exited or os.wait4(proc.pid, 0)[1:]
@@ -129,17 +136,21 @@ def main() -> None:
     parser.add_argument("--baseline", type=Path, metavar="DIR",
                         help="also run the node from this source tree (e.g. `git worktree add DIR main`), interleaved")
     parser.add_argument("--json", type=Path, help="also write the results here")
+    parser.add_argument("--events", action="append", choices=("each", "batched"),
+                        help="the node's events parameter for this tree (repeat to compare both; default each)")
     args = parser.parse_args()
     scene = load_scene(args.scene, args.set)
     scene_path = Path(tempfile.mkdtemp()) / "scene.yaml"
     dump_scene(scene, scene_path)
-    trees = {"this tree": None} | ({f"baseline {args.baseline}": args.baseline.resolve()} if args.baseline else {})
+    modes = args.events or ["each"]
+    trees = {f"this tree{'' if modes == ['each'] else f', events {m}'}": (None, m) for m in modes}
+    trees |= {f"baseline {args.baseline}": (args.baseline.resolve(), "each")} if args.baseline else {}
     results = {"scene": args.scene, "set": args.set, "load_average_at_start": os.getloadavg()}
     for label, subscribe in (("all topics subscribed", True), ("no data subscribers", False)):
         runs = {name: [] for name in trees}
         for _ in range(args.repeat):
-            for name, tree in trees.items():
-                runs[name].append(run_once(str(scene_path), subscribe, tree))
+            for name, (tree, events) in trees.items():
+                runs[name].append(run_once(str(scene_path), subscribe, tree, events))
         for name, rs in runs.items():
             rtfs = [r["real_time_factor"] for r in rs]
             per_cpu = [r["sim_s_per_streaming_cpu_s"] for r in rs if r["sim_s_per_streaming_cpu_s"]]

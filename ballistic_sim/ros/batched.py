@@ -72,6 +72,7 @@ class BatchedItems:
         c, r = self.config, self.replay.run
         each = c.events == "each"
         events = self._event_messages(chunk.e0, chunk.e1, each)
+        batches = () if each else self._batches(chunk)
         rows = wire.cloud_rows_of(chunk.ids, chunk.position, chunk.velocity, self.bombs, chunk.n_collisions)
         clocks = wire.clocks(chunk.t) if c.publish_clock else None
         e = chunk.e0
@@ -84,7 +85,7 @@ class BatchedItems:
             a, b = chunk.offsets[j], chunk.offsets[j + 1]
             out = [(t, topics.CLOCK, clocks[j])] if clocks is not None else []
             if not each:
-                out += self._batches(t, e, before)
+                out += [(t, topic, messages[j]) for topic, counts, messages in batches if counts[j]]
             e = before
             out.append((t, topics.PARTICLES, wire.point_cloud(t, rows[a:b], c.frame_id)))
             if chunk.final[j] or k % self.marker_every == 0:
@@ -131,21 +132,23 @@ class BatchedItems:
             out[n] = (event.t, topics.BURSTS, wire.burst(event, bombs, c.frame_id))
         return out
 
-    def _batches(self, t: float, e0: int, e1: int) -> list:
-        """events=batched: the collisions and the deposits of the log's events [e0, e1) as one message
-        each, published at the tick ``t`` (none for none)."""
+    def _batches(self, chunk) -> list:
+        """events=batched: (topic, events per tick, a message per tick) for the collisions and for the
+        deposits of the chunk's ticks, each tick's batch holding the events after the tick before."""
         rep, c = self.replay, self.config
-        kind, ref, times = rep.kind[e0:e1], rep.ref[e0:e1], rep.t_events[e0:e1]
+        kind, ref, times = (x[chunk.e0:chunk.e1] for x in (rep.kind, rep.ref, rep.t_events))
         out = []
-        hits = kind == L.COLLISION
-        if hits.any():
-            out.append((t, topics.COLLISION_BATCHES,
-                        wire.collision_batch(t, times[hits], *self._collisions(ref[hits]), c.frame_id)))
-        landed = kind == L.DEPOSIT
-        if landed.any():
-            ids, position, velocity, n_col = self._landings(ref[landed])
-            out.append((t, topics.DEPOSIT_BATCHES, wire.deposit_batch(t, times[landed], ids, position, velocity,
-                                                                      self.bombs, n_col, c.frame_id)))
+        for code, topic in ((L.COLLISION, topics.COLLISION_BATCHES), (L.DEPOSIT, topics.DEPOSIT_BATCHES)):
+            at = np.flatnonzero(kind == code)
+            counts = np.bincount(np.searchsorted(chunk.events_before - chunk.e0, at, side="right"),
+                                 minlength=len(chunk.t))
+            if code == L.COLLISION:
+                messages = wire.collision_batches(chunk.t, counts, times[at], *self._collisions(ref[at]), c.frame_id)
+            else:
+                ids, position, velocity, n_col = self._landings(ref[at])
+                messages = wire.deposit_batches(chunk.t, counts, times[at], ids, position, velocity, self.bombs,
+                                                n_col, c.frame_id)
+            out.append((topic, counts, messages))
         return out
 
     def _collisions(self, rows: np.ndarray) -> tuple:

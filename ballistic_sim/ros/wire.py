@@ -294,33 +294,48 @@ def collision_rows(events) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
             np.array([e.same_burst for e in events], dtype=bool))
 
 
-def _stamped_sequence(t: float, frame_id: str, fmt: str, times, *columns) -> bytes:
-    """A batch: a std_msgs/Header at ``t``, then a sequence of messages of one stamped type (each a
-    std_msgs/Header at its own time in ``times`` and the primitives ``fmt``, as ``_stamped`` packs
-    them), from columns of one value per element. Elements are aligned where the sequence puts them:
-    the first after the count, every later one where the one before it ends (the same phase each
-    time, for a type that ends on a float64), so all but the first are one record array."""
-    n = len(times)
-    w = CdrWriter().header(t, frame_id).put("I", n)
+def _stamped_batches(t, counts, frame_id: str, fmt: str, times, *columns) -> list[bytes]:
+    """Batch messages: batch k, at ``t[k]``, is a std_msgs/Header then a sequence of the next
+    ``counts[k]`` elements, each a message of one stamped type (a std_msgs/Header at its own time in
+    ``times`` and the primitives ``fmt``, as ``_stamped`` packs them), from columns of one value per
+    element. CDR aligns each element where the sequence puts it: the first after the count, each later
+    one where the one before it ends, at one phase for a type that ends on a float64. So all batches'
+    first elements are one record array, all the others another, and each batch is three slices."""
     frame = frame_id.encode() + b"\x00"
-    fmt = f"iII{len(frame)}s{fmt}"
+    head = _layout(f"4siII{len(frame)}sI", 0)  # encapsulation, header, count: 4-aligned at its end
+    element = f"iII{len(frame)}s{fmt}"
+    first = _layout(element, (head.size - 4) % 8)
+    phase = (head.size - 4 + first.size) % 8
+    later = _layout(element, phase)
+    if (phase + later.size) % 8 != phase:
+        raise AssertionError(f"{element}: elements do not repeat at one phase")
+    counts = np.asarray(counts, np.int64)
+    starts = np.concatenate([[0], np.cumsum(counts)])
     columns = (*stamps(times), len(frame), frame, *columns)
-    for part in (slice(0, 1), slice(1, n)):
-        count = len(range(n)[part])
-        if not count:
-            break
-        layout = _layout(fmt, w.phase)
-        if part.start and (w.phase + layout.size) % 8 != w.phase:
-            raise AssertionError(f"{fmt}: elements do not repeat at one phase")
-        cut = [c if np.ndim(c) == 0 else np.asarray(c)[part] for c in columns]
-        w.raw(_records(layout, count, *cut).tobytes(), w.phase)
-    return w.bytes()
+    nonempty = starts[:-1][counts > 0]
+    heads = pack_many(head, len(counts), ENCAPSULATION, *stamps(t), len(frame), frame, counts)
+    firsts = _records(first, len(nonempty), *(c if np.ndim(c) == 0 else np.asarray(c)[nonempty] for c in columns))
+    rest = _records(later, int(starts[-1]), *columns).tobytes()  # element 0 of each batch unused here
+    size, first_bytes, out, k = later.size, firsts.tobytes(), [], 0
+    for h, n, start in zip(heads, counts.tolist(), starts[:-1].tolist()):
+        if n == 0:
+            out.append(h)
+            continue
+        out.append(b"".join((h, first_bytes[k * first.size:(k + 1) * first.size],
+                             rest[(start + 1) * size:(start + n) * size])))
+        k += 1
+    return out
+
+
+def collision_batches(t, counts, times, pairs, rows, same_burst, frame_id: str) -> list[bytes]:
+    """ballistic_sim_msgs/Collisions: batch k, published at ``t[k]``, holds the next ``counts[k]``
+    collisions (``collision`` of each row, as ``collisions`` takes them)."""
+    return _stamped_batches(t, counts, frame_id, "2I9d?12d", times, *_collision_columns(pairs, rows, same_burst))
 
 
 def collision_batch(t: float, times, pairs, rows, same_burst, frame_id: str) -> bytes:
-    """ballistic_sim_msgs/Collisions published at ``t``: ``collision`` of each row, as ``collisions``
-    takes them."""
-    return _stamped_sequence(t, frame_id, "2I9d?12d", times, *_collision_columns(pairs, rows, same_burst))
+    """One ``collision_batches`` batch holding every row."""
+    return collision_batches([t], [len(times)], times, pairs, rows, same_burst, frame_id)[0]
 
 
 def batch_length(data: bytes) -> int:
@@ -365,12 +380,18 @@ def _deposit_columns(ids, position, velocity, bombs: "BombTable", n_collisions) 
             0.5 * mass * speed * speed, distance, n_collisions, bombs.t_eject.take(ids))
 
 
+def deposit_batches(t, counts, times, ids, position, velocity, bombs: "BombTable", n_collisions,
+                    frame_id: str) -> list[bytes]:
+    """ballistic_sim_msgs/Deposits: batch k, published at ``t[k]``, holds the next ``counts[k]`` landings
+    (``deposit`` of each, as ``deposits`` takes them)."""
+    return _stamped_batches(t, counts, frame_id, "2I11dId", times,
+                            *_deposit_columns(ids, position, velocity, bombs, n_collisions))
+
+
 def deposit_batch(t: float, times, ids, position, velocity, bombs: "BombTable", n_collisions,
                   frame_id: str) -> bytes:
-    """ballistic_sim_msgs/Deposits published at ``t``: ``deposit`` of each landing, as ``deposits``
-    takes them."""
-    return _stamped_sequence(t, frame_id, "2I11dId", times,
-                             *_deposit_columns(ids, position, velocity, bombs, n_collisions))
+    """One ``deposit_batches`` batch holding every landing."""
+    return deposit_batches([t], [len(times)], times, ids, position, velocity, bombs, n_collisions, frame_id)[0]
 
 
 # -- PointCloud2 ------------------------------------------------------------------------------------
