@@ -127,3 +127,17 @@ def test_thermal_frames_are_the_same_when_events_wait_for_their_tick(array_repla
     frames = [m for m in each if m[1] == topics.THERMAL_IMAGE.name]
     assert len(frames) > 10 and frames == [m for m in batched if m[1] == topics.THERMAL_IMAGE.name]
     assert [m for m in each if m[1] not in SINGLE] == [m for m in batched if m[1] not in BATCH]
+
+
+def test_simulate_writes_batches_on_request_and_refuses_an_unknown_setting(tmp_path, capsys):
+    from cli_run import assert_one_line_error, run_main
+
+    path = tmp_path / "b.mcap"
+    rc, _, err = run_main(["simulate", "stromboli_table2", "--set", "bursts.last_burst_time=1.0", "--mcap", path,
+                           "--events", "batched"], capsys)
+    assert rc == 0, err
+    with open_recording(path) as rec:
+        assert {topics.COLLISION_BATCHES.name, topics.DEPOSIT_BATCHES.name} <= set(rec.topics)
+        assert not {topics.COLLISIONS.name, topics.DEPOSITS.name} & set(rec.topics)
+    rc, _, err = run_main(["simulate", "--mcap", tmp_path / "c.mcap", "--events", "grouped"], capsys)
+    assert_one_line_error(rc, err, "--events")

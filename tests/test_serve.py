@@ -4,6 +4,8 @@ decodes what it receives with the advertised ros2msg schemas (mcap_ros2, indepen
 rclpy, against the messages of an independent EruptionStream."""
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import signal
 import socket
@@ -15,6 +17,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
@@ -134,12 +137,13 @@ def receive_everything(client, want, thread, go):
     return got, advertised
 
 
-def test_a_client_receives_every_message_of_the_stream_decodable_from_the_schemas():
+@pytest.mark.parametrize("events", ["each", "batched"])
+def test_a_client_receives_every_message_of_the_stream_decodable_from_the_schemas(events):
     from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
     from rclpy.serialization import deserialize_message
 
-    config = small_config()
+    config = dataclasses.replace(small_config(), events=events)
     want = expected(config)
     sent = defaultdict(list)  # the bytes the node would publish
     for _, topic, data in EruptionStream(config).messages():
@@ -165,8 +169,15 @@ def test_a_client_receives_every_message_of_the_stream_decodable_from_the_schema
     assert (image.encoding, image.width, image.height) == ("16UC1", 640, 480) and len(image.data) == 640 * 480 * 2
     cloud = decoders[topics.PARTICLES.name](got[topics.PARTICLES.name][2][1])
     assert [f.name for f in cloud.fields][:3] == ["x", "y", "z"]
-    stamp, payload = got[topics.DEPOSITS.name][0]
-    deposit = decoders[topics.DEPOSITS.name](payload)
+    name, other = topics.DEPOSITS.name, topics.DEPOSIT_BATCHES.name
+    if events == "batched":
+        name, other = other, name
+    assert not got.get(other)  # (its channel may be left advertised by an earlier server in this process)
+    stamp, payload = got[name][0]
+    deposit = decoders[name](payload)
+    if events == "batched":  # the batch carries its tick's stamp; its landings are at or before it
+        assert deposit.deposits and all(d.header.stamp.sec * 10**9 + d.header.stamp.nanosec <= stamp
+                                        for d in deposit.deposits)
     assert deposit.header.stamp.sec * 10**9 + deposit.header.stamp.nanosec == stamp
 
 
