@@ -12,3 +12,5 @@ eruption:
     loop: false                  # restart with the next seed when the eruption ends
     wait_for_subscribers: 0      # start only once this many subscribers match the event topics
     engine: compiled             # compiled (numba) or python (the reference engine): same messages
+    events: each                 # each: a message per collision and deposit; batched: one per state tick
+                                 # (/eruption/collision_batches, /eruption/deposit_batches; for 2e4 bombs and more)

@@ -153,7 +153,7 @@ class EruptionNode(Node):
         self._status_timer = self.create_timer(0.5, self._publish_status)
         self.get_logger().info(
             f"scene {s.scene.name} ({s.scene_path}), seed {s.seed}, real_time_factor {s.real_time_factor}, "
-            f"state_rate {s.state_rate} Hz, collisions {'on' if s.collisions else 'off'}")
+            f"state_rate {s.state_rate} Hz, collisions {'on' if s.collisions else 'off'}, events {s.events}")
 
     # -- eruption lifecycle -----------------------------------------------------------------------------
     def _start(self, seed: int) -> None:
