@@ -16,6 +16,7 @@ one invocation on a noisy machine. Offline runs warm the numba cache on a tiny s
 
     .venv/bin/python benchmarks/recording.py [--scene config/stromboli_table2.yaml] [--set KEY=VALUE ...]
         [--repeat 3] [--baseline DIR] [--compressions zstd,lz4,none] [--no-recorder] [--rerun] [--out FILE]
+        [--events each|batched]
 
 Writes benchmarks/results/recording.json by default (medians; 2-core machine: compare ratios).
 """
@@ -42,12 +43,13 @@ import json, sys, time
 from ballistic_sim.physics.scene import load_scene, apply_overrides
 from ballistic_sim.recording.offline import record_offline
 from ballistic_sim.ros.stream import StreamConfig
-scene_path, out, compression = sys.argv[1:4]
+scene_path, out, compression, events = sys.argv[1:5]
 scene = load_scene(scene_path)
 warm = apply_overrides(scene, ["bursts.last_burst_time=0.2"])
 record_offline(StreamConfig(scene=warm, seed=warm.seed), out, compression)  # numba cache, imports
 cpu, main = time.process_time(), time.thread_time()
-r = record_offline(StreamConfig(scene=scene, seed=scene.seed), out, compression)
+r = record_offline(StreamConfig(scene=scene, seed=scene.seed, **({} if events == "each" else {"events": events})),
+                   out, compression)
 print(json.dumps({"wall_s": r.wall_time_s, "cpu_s": time.process_time() - cpu,
                   "main_thread_cpu_s": time.thread_time() - main, "messages": r.stats.messages, "payload_mb": r.stats.bytes / 1e6,
                   "sim_s": (r.stats.end_ns - r.stats.start_ns) / 1e9}))
@@ -59,8 +61,9 @@ def in_tree(tree: Path, args: list[str], **kw) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, *args], cwd=tree, env=dict(os.environ, PYTHONPATH=str(tree)), **kw)
 
 
-def offline(tree: Path, scene_path: Path, out: Path, compression: str) -> dict:
-    proc = in_tree(tree, ["-c", OFFLINE, str(scene_path), str(out), compression], stdout=subprocess.PIPE, text=True)
+def offline(tree: Path, scene_path: Path, out: Path, compression: str, events: str = "each") -> dict:
+    proc = in_tree(tree, ["-c", OFFLINE, str(scene_path), str(out), compression, events], stdout=subprocess.PIPE,
+                   text=True)
     result = json.loads(proc.communicate()[0])
     result["file_mb"] = out.stat().st_size / 1e6
     result["real_time_factor"] = result["sim_s"] / result["wall_s"]
@@ -107,12 +110,14 @@ def compare(got: dict[str, Counter], want: dict[str, Counter]) -> tuple[dict, li
     return {t: n for t, n in lost.items() if n}, sorted(t for t in want if got.get(t) != want[t])
 
 
-def through_recorder(tree: Path, scene_path: Path, out: Path, reference: Path, deadline_s: float) -> dict:
+def through_recorder(tree: Path, scene_path: Path, out: Path, reference: Path, deadline_s: float,
+                     events: str = "each") -> dict:
     start = time.perf_counter()
     rec = in_tree(tree, ["-m", "ballistic_sim.ros.record_node", "-o", str(out), "--stop-when-finished"],
                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     node = in_tree(tree, ["-m", "ballistic_sim.ros.eruption_node", "--ros-args", "-p", f"scene:={scene_path}",
-                          "-p", "real_time_factor:=0.0", "-p", "wait_for_subscribers:=1"],
+                          "-p", "real_time_factor:=0.0", "-p", "wait_for_subscribers:=1",
+                          *(["-p", f"events:={events}"] if events != "each" else [])],
                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     log = node.communicate(timeout=deadline_s)[0]
     rec.wait(timeout=deadline_s)
@@ -157,7 +162,11 @@ def main() -> None:
     p.add_argument("--rerun", action="store_true", help="also time the Rerun conversions")
     p.add_argument("--deadline", type=float, default=3600.0, help="seconds one node + recorder run may take")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "recording.json"))
+    p.add_argument("--events", choices=("each", "batched"), default="each",
+                   help="the stream's events setting (batched: this tree only, so not with --baseline)")
     args = p.parse_args()
+    if args.events != "each" and args.baseline:
+        p.error("--events batched is this tree's alone: leave out --baseline")
     from ballistic_sim.physics.scene import dump_scene, load_scene
 
     scene = load_scene(args.scene, args.set)
@@ -165,14 +174,15 @@ def main() -> None:
     scene_path = tmp / "scene.yaml"
     dump_scene(scene, scene_path)
     trees = {"this tree": ROOT} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
-    results = {"scene": args.scene, "set": args.set, "bombs": None, "repeat": args.repeat,
+    results = {"scene": args.scene, "set": args.set, "events": args.events, "bombs": None, "repeat": args.repeat,
                "baseline": str(args.baseline) if args.baseline else None,
                "load_average_at_start": os.getloadavg(), "offline": {}, "recorder": {}, "rerun": None}
     for compression in args.compressions.split(","):
         runs = {name: [] for name in trees}
         for k in range(args.repeat):
             for name, tree in trees.items():
-                runs[name].append(offline(tree, scene_path, offline_file(tmp, name, compression), compression))
+                runs[name].append(offline(tree, scene_path, offline_file(tmp, name, compression), compression,
+                                          args.events))
         for name, rs in runs.items():
             r = results["offline"][f"{compression}, {name}"] = median_of(rs)
             r["messages_per_s"] = r["messages"] / r["wall_s"]
@@ -194,7 +204,7 @@ def main() -> None:
         for k in range(args.repeat):
             for name, tree in trees.items():
                 runs[name].append(through_recorder(tree, scene_path, tmp / f"rec_{name[:4]}{k}.mcap",
-                                                   offline_file(tmp, name, first), args.deadline))
+                                                   offline_file(tmp, name, first), args.deadline, args.events))
         for name, rs in runs.items():
             r = results["recorder"][name] = median_of(rs)
             r["lost_per_run"] = [run["lost_per_topic"] for run in rs]
