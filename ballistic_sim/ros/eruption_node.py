@@ -148,21 +148,25 @@ class EruptionNode(Node):
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.finished = False
         self.paused = False
-        self._start(s.seed)
-        self._timer = self.create_timer(0.005, self._on_timer)
-        self._status_timer = self.create_timer(0.5, self._publish_status)
         self.get_logger().info(
             f"scene {s.scene.name} ({s.scene_path}), seed {s.seed}, real_time_factor {s.real_time_factor}, "
             f"state_rate {s.state_rate} Hz, collisions {'on' if s.collisions else 'off'}, events {s.events}")
+        self._start(s.seed)
+        self._timer = self.create_timer(0.005, self._on_timer)
+        self._status_timer = self.create_timer(0.5, self._publish_status)
 
     # -- eruption lifecycle -----------------------------------------------------------------------------
     def _start(self, seed: int) -> None:
         s = self.settings
         self.seed = seed
+        began = time.monotonic()
         self.stream = EruptionStream(StreamConfig(
             scene=s.scene, seed=seed, collisions=s.collisions, state_rate=s.state_rate,
             marker_rate=s.marker_rate, frame_id=s.frame_id, publish_clock=s.publish_clock, engine=s.engine,
             events=s.events))
+        if self.stream.batched is not None:  # the compiled run comes first: minutes for a dense 2e5-bomb plume
+            self.get_logger().info(f"eruption computed: {len(self.stream.initial)} bombs, "
+                                   f"{self.stream.engine.replay.kind.size} events in {time.monotonic() - began:.1f} s")
         self.engine = self.stream.engine
         self.initial = self.stream.initial
         self.timeline = self.stream.timeline
