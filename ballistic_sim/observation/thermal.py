@@ -109,8 +109,12 @@ def _box_area(x0, x1, y0, y1, r):
 
 
 @njit(cache=True, nogil=True)
-def _composite(L, touched, u, v, rad, Lb, order):
+def _composite(L, touched, where, u, v, rad, Lb, L_bg, order):
+    """Composite the discs ``order`` (far to near) into ``L``, which is read only where ``touched``
+    (elsewhere it holds the background radiance ``L_bg``: it need not be filled); the pixels touched go
+    to ``where`` (flat indices, in the order first touched). Returns how many."""
     H, W = L.shape
+    n = 0
     for k in order:
         uc, vc, r, lb = u[k], v[k], rad[k], Lb[k]
         if not (r > 0.0) or not (uc == uc) or not (vc == vc):
@@ -120,10 +124,14 @@ def _composite(L, touched, u, v, rad, Lb, order):
         r0 = max(int(math.floor(vc - r + 0.5)), 0)
         r1 = min(int(math.floor(vc + r + 0.5)), H - 1)
         r2 = r * r
-        for row in range(r0, r1 + 1):
-            y0 = row - 0.5 - vc
-            for col in range(c0, c1 + 1):
-                x0 = col - 0.5 - uc
+        for col in range(c0, c1 + 1):  # by columns: a column's pixels share their x edges
+            x0 = col - 0.5 - uc
+            x1 = x0 + 1.0
+            half = math.nan  # _above(x0, x1, 0, r), which _up takes below the centre: once per column
+            edge = math.nan  # the last y edge whose _up is known (a row's top is the last row's bottom
+            up_edge = 0.0  # when the two round alike), and that _up: the values _box_area would compute
+            for row in range(r0, r1 + 1):
+                y0 = row - 0.5 - vc
                 # nearest and farthest points of the pixel from the centre: skip the closed form
                 # for pixels wholly outside or inside the disc
                 nx = max(x0, min(0.0, x0 + 1.0))
@@ -135,11 +143,26 @@ def _composite(L, touched, u, v, rad, Lb, order):
                 if fx * fx + fy * fy <= r2:
                     f = 1.0
                 else:
-                    f = min(_box_area(x0, x0 + 1.0, y0, y0 + 1.0, r), 1.0)
+                    y1 = y0 + 1.0
+                    if (y0 < 0.0 or y1 < 0.0) and half != half:
+                        half = _above(x0, x1, 0.0, r)
+                    if y0 == edge and y0 != 0.0:  # the same _up (a zero edge recomputed: its sign)
+                        up0 = up_edge
+                    else:
+                        up0 = _above(x0, x1, y0, r) if y0 >= 0.0 else 2.0 * half - _above(x0, x1, -y0, r)
+                    up1 = _above(x0, x1, y1, r) if y1 >= 0.0 else 2.0 * half - _above(x0, x1, -y1, r)
+                    edge, up_edge = y1, up1
+                    f = min(max(up0 - up1, 0.0), 1.0)  # _box_area(x0, x1, y0, y1, r), clipped to 1
                     if f <= 0.0:
                         continue
-                L[row, col] = (1.0 - f) * L[row, col] + f * lb
-                touched[row, col] = 1
+                if touched[row, col]:
+                    L[row, col] = (1.0 - f) * L[row, col] + f * lb
+                else:
+                    L[row, col] = (1.0 - f) * L_bg + f * lb
+                    touched[row, col] = 1
+                    where[n] = row * W + col
+                    n += 1
+    return n
 
 
 @njit(cache=True)
@@ -170,33 +193,66 @@ def noise_bits(rng: np.random.Generator, n: int) -> np.ndarray:
     return rng.bit_generator.random_raw((n + 3) // 4)
 
 
-@njit(cache=True, nogil=True)
-def _finish(L, touched, T_bg, L_table, T_table, bits, quantiles, sigma, scale, out_T, out_counts):
-    """Brightness temperature, noise and (when ``out_counts`` has pixels) 16UC1 counts, in one pass."""
-    Lf, tf = L.ravel(), touched.ravel()
-    of, oc = out_T.ravel(), out_counts.ravel()
+def pixel_bits(bits: np.ndarray, n: int) -> np.ndarray:
+    """The 16 bits of each of ``n`` pixels: pixel i's are (bits[i // 4] >> 16 (i % 4)) & 0xFFFF, the
+    words' little-endian uint16 halves (a view on a little-endian machine)."""
+    return np.asarray(bits, dtype="<u8").view("<u2")[:n]
+
+
+@njit(cache=True, inline="always")
+def _temperature(x, L_table, T_table):
+    """Brightness temperature of in-band radiance ``x``: the table inverted, clamped at its ends."""
     n = L_table.size
-    noisy = bits.size > 0
-    counts = oc.size > 0
+    k = np.searchsorted(L_table, x)
+    if k <= 0:
+        return T_table[0]
+    if k >= n:
+        return T_table[n - 1]
+    a = (x - L_table[k - 1]) / (L_table[k] - L_table[k - 1])
+    return T_table[k - 1] + a * (T_table[k] - T_table[k - 1])
+
+
+@njit(cache=True, inline="always")
+def _count(T, inv):
+    c = math.floor(T * inv + 0.5)
+    return 0 if c < 0 else (65535 if c > 65535 else c)
+
+
+@njit(cache=True)
+def _background_table(T_bg, quantiles, sigma, scale, counts, out):
+    """What an untouched pixel reports for each value of its 16 noise bits (``quantiles`` empty: the one
+    value without noise), by the same steps as a touched pixel after its temperature."""
     inv = 1.0 / scale
-    for i in range(Lf.size):
-        if tf[i] == 0:
-            T = T_bg
-        else:
-            x = Lf[i]
-            k = np.searchsorted(L_table, x)
-            if k <= 0:
-                T = T_table[0]
-            elif k >= n:
-                T = T_table[n - 1]
-            else:
-                a = (x - L_table[k - 1]) / (L_table[k] - L_table[k - 1])
-                T = T_table[k - 1] + a * (T_table[k] - T_table[k - 1])
-        if noisy:
-            T += sigma * quantiles[(bits[i >> 2] >> np.uint64(16 * (i & 3))) & np.uint64(0xFFFF)]
+    for b in range(out.size):
+        T = T_bg
+        if quantiles.size:
+            T += sigma * quantiles[b]
         if counts:
-            c = math.floor(T * inv + 0.5)
-            oc[i] = 0 if c < 0 else (65535 if c > 65535 else c)
+            out[b] = _count(T, inv)
+        else:
+            out[b] = T
+
+
+@njit(cache=True, nogil=True)
+def _sensor(L, where, n_touched, L_table, T_table, noise, quantiles, sigma, scale, table, counts, out):
+    """The frame ``out``: an untouched pixel is the entry of ``table`` that its 16 noise bits ``noise``
+    pick (a function of those bits only), a touched pixel (``where[:n_touched]``) is computed from its
+    radiance: brightness temperature, noise, then 16UC1 counts (``counts``) or kelvin."""
+    of = out.ravel()
+    if noise.size:
+        for i in range(of.size):
+            of[i] = table[noise[i]]
+    else:
+        of[:] = table[0]
+    Lf = L.ravel()
+    inv = 1.0 / scale
+    for k in range(n_touched):
+        i = where[k]
+        T = _temperature(Lf[i], L_table, T_table)
+        if noise.size:
+            T += sigma * quantiles[noise[i]]
+        if counts:
+            of[i] = _count(T, inv)
         else:
             of[i] = T
 
@@ -240,6 +296,7 @@ class ThermalRenderer:
         self.emissivity = float(emissivity)
         self.band = band_model(band_um)
         self.background_radiance = float(self.band.radiance(self.background_temperature))
+        self._tables: dict[tuple[bool, bool], np.ndarray] = {}  # _background_table's, made on first use
 
     @classmethod
     def from_scene(cls, camera) -> "ThermalRenderer":
@@ -260,36 +317,58 @@ class ThermalRenderer:
         radius = np.where(depth > 0, radius, np.nan)
         return uv, radius, depth
 
-    def radiance_image(self, positions, diameters, temperatures) -> tuple[np.ndarray, np.ndarray]:
-        """In-band radiance image (H, W) float64 and the mask of pixels any bomb touched."""
+    def _composited(self, positions, diameters, temperatures) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """The discs composited: radiance (H, W) float64 (valid where touched only), the touched mask,
+        the touched pixels' flat indices and their count (``_composite``)."""
         uv, radius, depth = self.discs(positions, diameters)
-        L = np.full(self.shape, self.background_radiance)
+        L = np.empty(self.shape)
         touched = np.zeros(self.shape, dtype=np.uint8)
+        where = np.empty(L.size, dtype=np.int64)
+        n = 0
         if len(depth):
             Lb = (self.emissivity * self.band.radiance(np.broadcast_to(temperatures, depth.shape))
                   + (1.0 - self.emissivity) * self.background_radiance)
             order = np.argsort(-np.where(depth > 0, depth, -np.inf), kind="stable")  # far to near
             order = order[depth[order] > 0]
-            _composite(L, touched, np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]),
-                       np.ascontiguousarray(radius), np.ascontiguousarray(Lb, dtype=float), order)
-        return L, touched
+            n = _composite(L, touched, where, np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]),
+                           np.ascontiguousarray(radius), np.ascontiguousarray(Lb, dtype=float),
+                           self.background_radiance, order)
+        return L, touched, where, n
+
+    def radiance_image(self, positions, diameters, temperatures) -> tuple[np.ndarray, np.ndarray]:
+        """In-band radiance image (H, W) float64 and the mask of pixels any bomb touched."""
+        L, touched, where, n = self._composited(positions, diameters, temperatures)
+        full = np.full(self.shape, self.background_radiance)
+        full.ravel()[where[:n]] = L.ravel()[where[:n]]
+        return full, touched
 
     def temperature_image(self, positions, diameters, temperatures,
                           rng: np.random.Generator | None = None) -> np.ndarray:
         """Brightness temperature (H, W) float32 (K); with ``rng``, NETD noise added."""
         return self._job(positions, diameters, temperatures, rng, counts=False)()
 
+    def _background_table(self, noisy: bool, counts: bool) -> np.ndarray:
+        """What an untouched pixel reports, per value of its noise bits (one value without noise)."""
+        key = (noisy, counts)
+        if key not in self._tables:
+            table = np.empty(65536 if noisy else 1, np.uint16 if counts else np.float32)
+            _background_table(self.background_temperature, NORMAL_QUANTILES if noisy else NORMAL_QUANTILES[:0],
+                              self.netd, self.kelvin_per_count, counts, table)
+            self._tables[key] = table
+        return self._tables[key]
+
     def _job(self, positions, diameters, temperatures, rng, counts: bool):
-        bits = (noise_bits(rng, self.shape[0] * self.shape[1]) if rng is not None and self.netd > 0
-                else np.zeros(0, np.uint64))
+        noisy = rng is not None and self.netd > 0
+        size = self.shape[0] * self.shape[1]
+        noise = pixel_bits(noise_bits(rng, size), size) if noisy else np.zeros(0, np.uint16)
+        table = self._background_table(noisy, counts)
 
         def finish() -> np.ndarray:
-            L, touched = self.radiance_image(positions, diameters, temperatures)
-            T = np.empty(self.shape if not counts else (0, 0), dtype=np.float32)
-            C = np.empty(self.shape if counts else (0, 0), dtype=np.uint16)
-            _finish(L, touched, self.background_temperature, self.band.L, self.band.T, bits, NORMAL_QUANTILES,
-                    self.netd, self.kelvin_per_count, T, C)
-            return C if counts else T
+            L, _, where, n = self._composited(positions, diameters, temperatures)
+            out = np.empty(self.shape, dtype=np.uint16 if counts else np.float32)
+            _sensor(L, where, n, self.band.L, self.band.T, noise, NORMAL_QUANTILES, self.netd, self.kelvin_per_count,
+                    table, counts, out)
+            return out
         return finish
 
     def render_job(self, positions, diameters, temperatures, rng: np.random.Generator | None = None):
