@@ -6,8 +6,8 @@
 Scenes: config/stromboli_thermal.yaml (Table 2 seen by a FLIR-like 640x480, 30 Hz camera 450 m from
 the vent) with collisions off and on, and a sparse scene (5 bombs every 0.7 s, speed N(35, 6) m/s).
 Pipeline per frame: render (16UC1 with NETD noise) -> decode -> detect -> track; then fit every track
-of >= 15 points. Timings are single-threaded wall times on this machine (and frames/s on a thread per CPU,
-as the stream renders). Writes
+of >= 15 points. Timings are single-threaded wall times on this machine (the render speed: CPU time per frame,
+beside the previous renderer's; and frames/s on a thread per CPU, as the stream renders). Writes
 benchmarks/results/render.json and render.md.
 """
 from __future__ import annotations
@@ -24,6 +24,7 @@ from scipy.stats import ks_2samp
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(1, str(ROOT / "tests"))  # thermal_reference: the previous renderer, timed beside this one
 
 from ballistic_sim.observation.detect import detect  # noqa: E402
 from ballistic_sim.observation.fit import fit_tracks, launch_tracks, speed_from_deposits  # noqa: E402
@@ -88,17 +89,27 @@ def run(name: str, scene) -> dict:
 
 def render_speed(scene, t0: float = 8.0, t1: float = 9.0, repeat: int = 5) -> dict:
     """Frames/s of ``render`` (16UC1 with noise) on the busiest second of the Table 2 scene:
-    every frame in [t0, t1] rendered ``repeat`` times; the median per-frame time."""
+    every frame in [t0, t1] rendered ``repeat`` times; the median per-frame time (CPU time of the
+    thread, less disturbed by other jobs than wall time), beside the previous renderer's
+    (tests/thermal_reference.py) on the same frames, interleaved, and whether the bytes are the same."""
+    from thermal_reference import reference_render
+
     obs = SimulatedObservation(scene)
     truths = [obs.truth(float(t)) for t in obs.frame_times(t0, t1)]
-    rng = np.random.default_rng(0)
-    obs.render_truth(truths[0], rng)  # warm up (numba cache)
-    times = []
-    for truth in truths:
+    rng, rng_ref = np.random.default_rng(0), np.random.default_rng(0)
+    args = [(tr.position, obs.initial.diameter[tr.ids], tr.temperature) for tr in truths]
+    obs.renderer.render(*args[0], np.random.default_rng(1))  # warm up (numba cache)
+    reference_render(obs.renderer, *args[0], np.random.default_rng(1))
+    times, times_ref, same = [], [], True
+    for a in args:
         for _ in range(repeat):
-            a = time.perf_counter()
-            obs.render_truth(truth, rng)
-            times.append(time.perf_counter() - a)
+            start = time.thread_time()
+            image = obs.renderer.render(*a, rng)
+            middle = time.thread_time()
+            reference = reference_render(obs.renderer, *a, rng_ref)
+            times_ref.append(time.thread_time() - middle)
+            times.append(middle - start)
+            same = same and image.tobytes() == reference.tobytes()
     n = [len(tr.ids) for tr in truths]
     # the same frames rendered as the stream and SimulatedObservation.frames render them: on a thread per CPU
     threads = render_threads()
@@ -108,8 +119,10 @@ def render_speed(scene, t0: float = 8.0, t1: float = 9.0, repeat: int = 5) -> di
     for _ in render_in_order(jobs, threads):
         pass
     parallel_fps = len(jobs) / (time.perf_counter() - a)
+    ms, ms_ref = 1e3 * float(np.median(times)), 1e3 * float(np.median(times_ref))
     return {"frames": len(truths), "airborne_mean": float(np.mean(n)), "airborne_max": int(np.max(n)),
-            "ms_per_frame_median": 1e3 * float(np.median(times)), "fps": 1.0 / float(np.median(times)),
+            "ms_per_frame_median": ms, "fps": 1e3 / ms, "previous_renderer_ms_per_frame_median": ms_ref,
+            "speedup_over_previous": ms_ref / ms, "same_bytes_as_previous": same,
             "threads": threads, "fps_on_threads": parallel_fps, "resolution": [obs.camera.width, obs.camera.height]}
 
 
@@ -151,7 +164,9 @@ def main(argv=None) -> int:
                      f"{r['fraction_abrupt_tracks']:.3f} | {r['fraction_collided']:.3f} |")
     head = (f"Measured by `{meta['command']}` on {meta['machine']}.\n\nRender speed, 640x480 16UC1 with noise, "
             f"Table 2 states at 8-9 s ({speed['airborne_mean']:.0f} airborne on average, {speed['airborne_max']} "
-            f"at most): {speed['fps']:.0f} frames/s ({speed['ms_per_frame_median']:.1f} ms per frame, median); "
+            f"at most): {speed['fps']:.0f} frames/s ({speed['ms_per_frame_median']:.2f} ms of CPU per frame, median; "
+            f"the previous renderer {speed['previous_renderer_ms_per_frame_median']:.2f} ms, the same bytes: "
+            f"{speed['same_bytes_as_previous']}); "
             f"{speed['fps_on_threads']:.0f} frames/s on {speed['threads']} threads (render_in_order, as the stream "
             f"renders).\n\n")
     (args.out / f"{name}.md").write_text(head + "\n".join(lines) + "\n")

@@ -86,13 +86,14 @@ def test_composite_on_pixel_edges_and_centres(seed):
     L_old = np.full((H, W), L_bg)
     touched_old = np.zeros((H, W), np.uint8)
     reference_composite(L_old, touched_old, u, v, r, Lb, order)
-    L = np.empty((H, W))
-    touched = np.zeros((H, W), np.uint8)
+    slot = np.zeros((H, W), np.int32)
+    L = np.empty(H * W)
     where = np.empty(H * W, np.int64)
-    count = thermal._composite(L, touched, where, u, v, r, Lb, L_bg, order)
-    assert np.array_equal(touched, touched_old)
+    count = thermal._composite(slot, L, where, u, v, r, Lb, L_bg, order)
+    assert np.array_equal(slot > 0, touched_old > 0)
     assert sorted(where[:count]) == list(np.flatnonzero(touched_old))
-    assert L.ravel()[where[:count]].tobytes() == L_old.ravel()[where[:count]].tobytes()
+    assert np.array_equal(slot.ravel()[where[:count]], np.arange(1, count + 1))
+    assert L[:count].tobytes() == L_old.ravel()[where[:count]].tobytes()
 
 
 def test_pixel_bits_are_the_words_quarters():
@@ -101,3 +102,11 @@ def test_pixel_bits_are_the_words_quarters():
     expected = (words[i // 4] >> (16 * (i % 4)).astype(np.uint64)) & np.uint64(0xFFFF)
     assert np.array_equal(thermal.pixel_bits(words, 27), expected)
     assert np.array_equal(thermal.pixel_bits(words.astype(">u8"), 27), expected)
+
+
+def test_lower_bound_is_searchsorted():
+    L = thermal.band_model((7.5, 14.0)).L
+    x = np.concatenate([L, np.nextafter(L, 0.0), np.nextafter(L, np.inf), [np.inf, -np.inf, np.nan, 0.0, -0.0, -1.0],
+                        np.random.default_rng(2).uniform(0, 2 * L[-1], 99)])
+    for a in (L, L[:1], L[:2], L[:7]):
+        assert [thermal._lower_bound(a, v) for v in x] == list(np.searchsorted(a, x))

@@ -109,11 +109,11 @@ def _box_area(x0, x1, y0, y1, r):
 
 
 @njit(cache=True, nogil=True)
-def _composite(L, touched, where, u, v, rad, Lb, L_bg, order):
-    """Composite the discs ``order`` (far to near) into ``L``, which is read only where ``touched``
-    (elsewhere it holds the background radiance ``L_bg``: it need not be filled); the pixels touched go
-    to ``where`` (flat indices, in the order first touched). Returns how many."""
-    H, W = L.shape
+def _composite(slot, L, where, u, v, rad, Lb, L_bg, order):
+    """Composite the discs ``order`` (far to near) over the background radiance ``L_bg``, keeping only
+    the pixels they touch: the n-th pixel touched (flat index ``where[n]``) has radiance ``L[n]``, and
+    ``slot`` (zero for untouched pixels) holds n + 1 at that pixel. Returns how many were touched."""
+    H, W = slot.shape
     n = 0
     for k in order:
         uc, vc, r, lb = u[k], v[k], rad[k], Lb[k]
@@ -155,13 +155,14 @@ def _composite(L, touched, where, u, v, rad, Lb, L_bg, order):
                     f = min(max(up0 - up1, 0.0), 1.0)  # _box_area(x0, x1, y0, y1, r), clipped to 1
                     if f <= 0.0:
                         continue
-                if touched[row, col]:
-                    L[row, col] = (1.0 - f) * L[row, col] + f * lb
+                k = slot[row, col] - 1
+                if k >= 0:
+                    L[k] = (1.0 - f) * L[k] + f * lb
                 else:
-                    L[row, col] = (1.0 - f) * L_bg + f * lb
-                    touched[row, col] = 1
+                    L[n] = (1.0 - f) * L_bg + f * lb
                     where[n] = row * W + col
                     n += 1
+                    slot[row, col] = n
     return n
 
 
@@ -200,10 +201,25 @@ def pixel_bits(bits: np.ndarray, n: int) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
+def _lower_bound(a, x):
+    """``np.searchsorted(a, x)`` for an increasing ``a`` without NaN (NaN goes last, as numpy sorts it),
+    without branches to mispredict: the first k with a[k] >= x."""
+    if x != x:
+        return a.size
+    base = 0
+    n = a.size
+    while n > 1:
+        half = n >> 1
+        base = base + half if a[base + half] < x else base
+        n -= half
+    return base + (a[base] < x)
+
+
+@njit(cache=True, inline="always")
 def _temperature(x, L_table, T_table):
     """Brightness temperature of in-band radiance ``x``: the table inverted, clamped at its ends."""
     n = L_table.size
-    k = np.searchsorted(L_table, x)
+    k = _lower_bound(L_table, x)
     if k <= 0:
         return T_table[0]
     if k >= n:
@@ -236,19 +252,18 @@ def _background_table(T_bg, quantiles, sigma, scale, counts, out):
 @njit(cache=True, nogil=True)
 def _sensor(L, where, n_touched, L_table, T_table, noise, quantiles, sigma, scale, table, counts, out):
     """The frame ``out``: an untouched pixel is the entry of ``table`` that its 16 noise bits ``noise``
-    pick (a function of those bits only), a touched pixel (``where[:n_touched]``) is computed from its
-    radiance: brightness temperature, noise, then 16UC1 counts (``counts``) or kelvin."""
+    pick (a function of those bits only), the k-th touched pixel (``where[k]``) is computed from its
+    radiance ``L[k]``: brightness temperature, noise, then 16UC1 counts (``counts``) or kelvin."""
     of = out.ravel()
     if noise.size:
         for i in range(of.size):
             of[i] = table[noise[i]]
     else:
         of[:] = table[0]
-    Lf = L.ravel()
     inv = 1.0 / scale
     for k in range(n_touched):
         i = where[k]
-        T = _temperature(Lf[i], L_table, T_table)
+        T = _temperature(L[k], L_table, T_table)
         if noise.size:
             T += sigma * quantiles[noise[i]]
         if counts:
@@ -318,29 +333,29 @@ class ThermalRenderer:
         return uv, radius, depth
 
     def _composited(self, positions, diameters, temperatures) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-        """The discs composited: radiance (H, W) float64 (valid where touched only), the touched mask,
-        the touched pixels' flat indices and their count (``_composite``)."""
+        """The discs composited (``_composite``): the slot image, the touched pixels' radiances and flat
+        indices, and their count."""
         uv, radius, depth = self.discs(positions, diameters)
-        L = np.empty(self.shape)
-        touched = np.zeros(self.shape, dtype=np.uint8)
-        where = np.empty(L.size, dtype=np.int64)
+        slot = np.zeros(self.shape, dtype=np.int32)
+        L = np.empty(slot.size)
+        where = np.empty(slot.size, dtype=np.int64)
         n = 0
         if len(depth):
             Lb = (self.emissivity * self.band.radiance(np.broadcast_to(temperatures, depth.shape))
                   + (1.0 - self.emissivity) * self.background_radiance)
             order = np.argsort(-np.where(depth > 0, depth, -np.inf), kind="stable")  # far to near
             order = order[depth[order] > 0]
-            n = _composite(L, touched, where, np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]),
+            n = _composite(slot, L, where, np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]),
                            np.ascontiguousarray(radius), np.ascontiguousarray(Lb, dtype=float),
                            self.background_radiance, order)
-        return L, touched, where, n
+        return slot, L, where, n
 
     def radiance_image(self, positions, diameters, temperatures) -> tuple[np.ndarray, np.ndarray]:
         """In-band radiance image (H, W) float64 and the mask of pixels any bomb touched."""
-        L, touched, where, n = self._composited(positions, diameters, temperatures)
+        slot, L, where, n = self._composited(positions, diameters, temperatures)
         full = np.full(self.shape, self.background_radiance)
-        full.ravel()[where[:n]] = L.ravel()[where[:n]]
-        return full, touched
+        full.ravel()[where[:n]] = L[:n]
+        return full, (slot > 0).astype(np.uint8)
 
     def temperature_image(self, positions, diameters, temperatures,
                           rng: np.random.Generator | None = None) -> np.ndarray:
@@ -364,7 +379,7 @@ class ThermalRenderer:
         table = self._background_table(noisy, counts)
 
         def finish() -> np.ndarray:
-            L, _, where, n = self._composited(positions, diameters, temperatures)
+            _, L, where, n = self._composited(positions, diameters, temperatures)
             out = np.empty(self.shape, dtype=np.uint16 if counts else np.float32)
             _sensor(L, where, n, self.band.L, self.band.T, noise, NORMAL_QUANTILES, self.netd, self.kelvin_per_count,
                     table, counts, out)
