@@ -108,5 +108,6 @@ def test_lower_bound_is_searchsorted():
     L = thermal.band_model((7.5, 14.0)).L
     x = np.concatenate([L, np.nextafter(L, 0.0), np.nextafter(L, np.inf), [np.inf, -np.inf, np.nan, 0.0, -0.0, -1.0],
                         np.random.default_rng(2).uniform(0, 2 * L[-1], 99)])
-    for a in (L, L[:1], L[:2], L[:7]):
+    longer = np.concatenate([L, L[-1] + np.arange(1, 9000)])  # more halvings than a band table takes
+    for a in (L, L[:1], L[:2], L[:7], longer):
         assert [thermal._lower_bound(a, v) for v in x] == list(np.searchsorted(a, x))

@@ -200,6 +200,9 @@ def pixel_bits(bits: np.ndarray, n: int) -> np.ndarray:
     return np.asarray(bits, dtype="<u8").view("<u2")[:n]
 
 
+_SEARCH_STEPS = T_TABLE.size.bit_length()  # halvings of a band table: a constant, so the loop unrolls
+
+
 @njit(cache=True, inline="always")
 def _lower_bound(a, x):
     """``np.searchsorted(a, x)`` for an increasing ``a`` without NaN (NaN goes last, as numpy sorts it),
@@ -208,7 +211,11 @@ def _lower_bound(a, x):
         return a.size
     base = 0
     n = a.size
-    while n > 1:
+    for _ in range(_SEARCH_STEPS):  # (n stays 1 once there: a spare halving changes nothing)
+        half = n >> 1
+        base = base + half if a[base + half] < x else base
+        n -= half
+    while n > 1:  # for arrays longer than a band table
         half = n >> 1
         base = base + half if a[base + half] < x else base
         n -= half
