@@ -87,15 +87,16 @@ def run(name: str, scene) -> dict:
     }
 
 
-def render_speed(scene, t0: float = 8.0, t1: float = 9.0, repeat: int = 5) -> dict:
-    """Frames/s of ``render`` (16UC1 with noise) on the busiest second of the Table 2 scene:
-    every frame in [t0, t1] rendered ``repeat`` times; the median per-frame time (CPU time of the
-    thread, less disturbed by other jobs than wall time), beside the previous renderer's
-    (tests/thermal_reference.py) on the same frames, interleaved, and whether the bytes are the same."""
+def render_speed(scene, t0: float | None = 8.0, t1: float | None = 9.0, repeat: int = 5, every: int = 1) -> dict:
+    """Frames/s of ``render`` (16UC1 with noise) on the busiest second of the Table 2 scene (or
+    [t0, t1], None: the whole eruption): every ``every``-th frame rendered ``repeat`` times; the
+    median per-frame time (CPU time of the thread, less disturbed by other jobs than wall time),
+    beside the previous renderer's (tests/thermal_reference.py) on the same frames, interleaved, and
+    whether the bytes are the same."""
     from thermal_reference import reference_render
 
     obs = SimulatedObservation(scene)
-    truths = [obs.truth(float(t)) for t in obs.frame_times(t0, t1)]
+    truths = [obs.truth(float(t)) for t in obs.frame_times(t0, t1)[::every]]
     rng, rng_ref = np.random.default_rng(0), np.random.default_rng(0)
     args = [(tr.position, obs.initial.diameter[tr.ids], tr.temperature) for tr in truths]
     obs.renderer.render(*args[0], np.random.default_rng(1))  # warm up (numba cache)
@@ -135,6 +136,8 @@ def main(argv=None) -> int:
     base = load_scene(THERMAL)
     speed = render_speed(base)
     print("render speed:", json.dumps(speed), flush=True)
+    whole = render_speed(base, None, None, repeat=3, every=10)
+    print("render speed, every 10th frame of the eruption:", json.dumps(whole), flush=True)
     if args.speed_only:
         return 0
     cases = [("sparse (collisions off)", apply_overrides(base, SPARSE + ["collisions.enabled=false"]))]
@@ -150,7 +153,8 @@ def main(argv=None) -> int:
             "command": "benchmarks/render.py" + (" --quick" if args.quick else "")}
     args.out.mkdir(parents=True, exist_ok=True)
     name = "render_quick" if args.quick else "render"
-    (args.out / f"{name}.json").write_text(json.dumps({"meta": meta, "render_speed": speed, "rows": rows},
+    (args.out / f"{name}.json").write_text(json.dumps({"meta": meta, "render_speed": speed,
+                                                       "render_speed_whole_eruption": whole, "rows": rows},
                                                       indent=1))
     lines = ["| scene | bombs | airborne mean/max | render fps | detect fps | track fps | precision | recall "
              "| tracks/bomb | launch speed true / tracks / deposits (m/s) | KS tracks | abrupt tracks | collided |",
@@ -168,7 +172,10 @@ def main(argv=None) -> int:
             f"the previous renderer {speed['previous_renderer_ms_per_frame_median']:.2f} ms, the same bytes: "
             f"{speed['same_bytes_as_previous']}); "
             f"{speed['fps_on_threads']:.0f} frames/s on {speed['threads']} threads (render_in_order, as the stream "
-            f"renders).\n\n")
+            f"renders). Every 10th frame of the eruption ({whole['airborne_mean']:.0f} airborne on average): "
+            f"{whole['ms_per_frame_median']:.2f} ms of CPU per frame, the previous renderer "
+            f"{whole['previous_renderer_ms_per_frame_median']:.2f} ms, the same bytes: "
+            f"{whole['same_bytes_as_previous']}.\n\n")
     (args.out / f"{name}.md").write_text(head + "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -18,6 +18,12 @@ seeded ``numpy.random.Generator``: 16 random bits per pixel pick one of 65536 eq
 quantiles (inverse CDF; tails cut at 4.3 sigma), four pixels per 64-bit draw, which is ~5x cheaper
 than a normal draw per pixel; then the encoding: 16UC1 counts = round(T / kelvin_per_count)
 (offset 0 K, clipped to 0..65535) or 32FC1 kelvin.
+
+Cost. A pixel no disc touches reads a function of its 16 noise bits alone, so it is looked up in a
+table of those 65536 readings, made once per renderer by the same steps; only the pixels that discs
+touch (a list kept while compositing, ~1 % of a Table 2 frame) are composited, inverted and noised one
+by one. The bytes are those of the previous renderer, which filled a float64 radiance image and
+inverted every pixel (tests/thermal_reference.py keeps it; tests/test_thermal_equivalence.py).
 """
 from __future__ import annotations
 
