@@ -324,7 +324,7 @@ class ThermalRenderer:
         self.emissivity = float(emissivity)
         self.band = band_model(band_um)
         self.background_radiance = float(self.band.radiance(self.background_temperature))
-        self._tables: dict[tuple[bool, bool], np.ndarray] = {}  # _background_table's, made on first use
+        self._tables: dict[tuple, np.ndarray] = {}  # _background_table's, made on first use
 
     @classmethod
     def from_scene(cls, camera) -> "ThermalRenderer":
@@ -377,7 +377,7 @@ class ThermalRenderer:
 
     def _background_table(self, noisy: bool, counts: bool) -> np.ndarray:
         """What an untouched pixel reports, per value of its noise bits (one value without noise)."""
-        key = (noisy, counts)
+        key = (noisy, counts, self.background_temperature, self.netd, self.kelvin_per_count)  # (if one is changed)
         if key not in self._tables:
             table = np.empty(65536 if noisy else 1, np.uint16 if counts else np.float32)
             _background_table(self.background_temperature, NORMAL_QUANTILES if noisy else NORMAL_QUANTILES[:0],
