@@ -60,9 +60,10 @@ def compressor(compression: str):
 
 
 def default_threads() -> int:
-    """Compression threads: the CPUs beside the caller's, at least one, at most four."""
+    """Compression threads: one per CPU, at most four (on 2 CPUs a thermal recording's zstd, half its
+    CPU, is otherwise its critical path; the threads wait whenever the caller has nothing to compress)."""
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(1, min(4, cpus - 1))
+    return max(1, min(4, cpus))
 
 
 def _pack_chunk(compress, data: bytes) -> tuple[int, bytes]:
