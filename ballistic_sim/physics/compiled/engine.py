@@ -155,7 +155,7 @@ class CompiledEngine:
             "processed": self.processed, "stale": self.stale, "guarded": self.guarded,
             "crossings": int(cnt[L.CROSSINGS]), "stale_crossings": int(cnt[L.STALE_CROSSINGS]),
             "rebuilds": int(cnt[L.REBUILDS]), "relines": int(cnt[L.RELINES]), "pair_tests": int(cnt[L.PAIR_TESTS]),
-            "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": int(S.hk.shape[0]), "purged": int(cnt[L.PURGED]),
+            "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": int(S.h.shape[0]), "purged": int(cnt[L.PURGED]),
             "cell_size_last": S.pf[L.CELL_X:L.CELL_Z + 1].tolist(),  # (x, y, z) in m, adaptive cells
             "axis_crossings": cnt[L.AXIS_CROSSINGS:L.AXIS_CROSSINGS + 3].tolist(),
         }

@@ -32,7 +32,7 @@ from .kernels import FLAT, INLINE
 from .layout import (ADAPT, AIRBORNE, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, DEPOSIT,
                      DUPLICATES, FRAME_T, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, PROCESSED, PURGED, STALE, STALE_CROSSINGS,
                      STATUS, THETA, VER)
-from .queue import HEADER, heapify, pop, push
+from .queue import HEADER, gather, pop, push, spread
 
 OK, STORM, OVERFLOW, ROOM, GROW = 0, 1, 2, 3, 4
 outdated_compiled = njit(**INLINE)(outdated)
@@ -50,11 +50,11 @@ def stale(I, kind, a, b, va, vb):
 @njit(**FLAT)
 def purge(S):
     """Drop the queued rows that the versions have already outdated (they would only be popped and
-    skipped), counting them as the loop counts such pops, and restore heap order. The heap's order is
-    total over distinct rows (ties read all eight fields), so any heap of the same rows pops them in
-    the same sequence: purging changes no event, only memory and the cost of each heap operation."""
+    skipped), counting them as the loop counts such pops, and put the rest back (queue.spread). The
+    queue's order is total over distinct rows (ties read all eight fields), so any queue of the same rows
+    pops them in the same sequence: purging changes no event, only memory and the cost of each pop."""
     h, hk, qsize, cnt = S.h, S.hk, S.qsize, S.cnt
-    n, m = qsize[0], 0
+    n, m = gather(h, hk, qsize), 0  # every key in hk[:n]
     for k in range(n):
         s = np.int64(hk[k, 1])
         kind = int(h[s, 1])
@@ -66,7 +66,7 @@ def purge(S):
             hk[m, 0], hk[m, 1] = hk[k, 0], hk[k, 1]
             m += 1
     qsize[0] = m
-    heapify(h, hk, qsize)
+    spread(h, hk, qsize)
     cnt[PURGED] += n - m
 
 
@@ -87,9 +87,9 @@ def run(S):
     while qsize[0] > 0:
         if qsize[1]:  # a push found the heap full: the engine runs again with a larger one
             return OVERFLOW, 0.0
-        if 4 * qsize[0] > 3 * S.hk.shape[0]:  # drop the outdated rows first; grow only if still over half full
+        if 4 * qsize[0] > 3 * S.h.shape[0]:  # drop the outdated rows first; grow only if still over half full
             purge(S)
-            if 2 * qsize[0] > S.hk.shape[0]:
+            if 2 * qsize[0] > S.h.shape[0]:
                 return GROW, 0.0
         if cnt[N_LOG] == S.log_kind.shape[0] or cnt[N_ROWS] == S.rows.shape[0]:
             return ROOM, 0.0
