@@ -13,8 +13,9 @@ levels (a pop cost ~2200 cycles at 2e5 against ~1250 at 2e4). So the time axis i
 
 - near: the rows of the cells before ``cur``, in a 4-ary min-heap of keys, ``hk[:near]`` (its four
   children share a cache line; a few thousand keys: it stays in L1/L2);
-- far: the rows of cells ``>= cur``, each key appended in O(1) to the bucket ``c mod NB`` of a ring,
-  a chain of CH-key chunks from a pool (``hk`` after the near area; links in ``size``).
+- far: the rows of cells ``>= cur``, each key appended in O(1) to the bucket ``c mod nb`` of a ring
+  (``ring``: nb grows with the capacity, up to NB), a chain of CH-key chunks from a pool (``hk`` after
+  the near area; links in ``size``).
 
 When the near heap is empty, the bucket of cell ``cur`` moves in (only its keys of that cell; those of a
 later lap of the ring stay) and ``cur`` advances; a whole lap of empty cells jumps ``cur`` to the
@@ -48,9 +49,9 @@ from .kernels import FLAT, INLINE
 WIDTH = 8
 # header of ``size``: rows queued, overflow flag, free slots, near heap keys, the first far cell, k (cells
 # of 2**-k s, hk[-1, 1] = 2**k), free chunks, and since the last re-cut (at time hk[-1, 0]): pops, far rows then
-COUNT, OVER, FREE, NEAR, CUR, K, FREE_CHUNKS, POPS, FAR0 = range(9)
-HEADER = 9
-NB = 2048  # buckets in the ring (their tail chunks' lines: 128 kB, in L2)
+COUNT, OVER, FREE, NEAR, CUR, K, FREE_CHUNKS, POPS, FAR0, RING = range(10)
+HEADER = 10
+NB = 2048  # most buckets in the ring (their tail chunks' lines: 128 kB, in L2)
 CH = 32  # keys a chunk (512 B: sequential reads when a bucket moves)
 AIM = 2048  # pops a cell should serve (a near heap of ~1e3-1e4 keys)
 NEAR_MAX = 16 * AIM  # a near heap this large (512 kB of keys) re-cuts the cells finer
@@ -58,22 +59,37 @@ K0, K_MIN, K_MAX = 4, -20, 40  # the first cell width (1/16 s) and the range of 
 HUGE = 1 << 62  # the cell of a time beyond 2**62 cells (inf): the last one
 
 
-@njit(**INLINE)
-def _pool(h):
-    """(capacity, chunks in the pool): the pool holds ``capacity`` far keys in any split over the ring."""
-    cap = h.shape[0]
-    return cap, cap // CH + NB + 2
+def ring(cap: int) -> int:
+    """Buckets for ``cap`` slots: a power of two, cap / 128 within [16, NB], so that the chunks' slack
+    (up to one chunk a bucket) stays under a quarter of the pool, and a lap of the ring re-reads at
+    most ``cap`` keys per ``nb AIM`` pops (1/16 a pop)."""
+    nb = 16
+    while nb < NB and 128 * nb < cap:
+        nb *= 2
+    return nb
 
 
 @njit(**INLINE)
-def _offsets(cap, chunks):
-    """Where ``size`` keeps the bucket heads, tails, the chunks' next links, fill counts, free chunks."""
+def _chunks(cap, nb):
+    """Chunks in the pool: enough for ``cap`` far keys in any split over the ring, and one being moved."""
+    return cap // CH + nb + 2
+
+
+@njit(**INLINE)
+def _offsets(h, size):
+    """(capacity, buckets, and where ``size`` keeps the bucket heads, tails, the chunks' next links,
+    fill counts, free chunks)."""
+    cap, nb = h.shape[0], size[RING]
+    chunks = _chunks(cap, nb)
     heads = HEADER + cap
-    return heads, heads + NB, heads + 2 * NB, heads + 2 * NB + chunks, heads + 2 * NB + 2 * chunks
+    return cap, nb, heads, heads + nb, heads + 2 * nb, heads + 2 * nb + chunks, heads + 2 * nb + 2 * chunks
 
 
-def size_length(cap: int) -> int:
-    return HEADER + cap + 2 * NB + 3 * (cap // CH + NB + 2)
+def _layout(cap: int):
+    """(buckets, chunks, length of ``size``) of a queue of ``cap`` slots."""
+    nb = ring(cap)
+    chunks = cap // CH + nb + 2
+    return nb, chunks, HEADER + cap + 2 * nb + 3 * chunks
 
 
 @njit(**INLINE)
@@ -174,9 +190,8 @@ def heapify(h, hk, n):
 @njit(**FLAT)
 def _append_far(h, hk, size, c, t, s):
     """Key (t, s) of cell c (>= cur) at the end of its bucket's chain (a new chunk when its last is full)."""
-    cap, chunks = _pool(h)
-    heads, tails, nxt, fill, free = _offsets(cap, chunks)
-    b = c & (NB - 1)
+    cap, nb, heads, tails, nxt, fill, free = _offsets(h, size)
+    b = c & (nb - 1)
     q = size[tails + b]
     if q < 0 or size[fill + q] == CH:
         size[FREE_CHUNKS] -= 1
@@ -197,8 +212,7 @@ def _append_far(h, hk, size, c, t, s):
 def _move(h, hk, size, b, lo, hi):
     """Take bucket b's chain apart: its keys of cells in [lo, hi) go to the near area (appended after the
     near keys, not sifted), the others back into their buckets. Returns how many went near."""
-    cap, chunks = _pool(h)
-    heads, tails, nxt, fill, free = _offsets(cap, chunks)
+    cap, nb, heads, tails, nxt, fill, free = _offsets(h, size)
     q = size[heads + b]
     size[heads + b] = size[tails + b] = -1
     scale, n = hk[-1, 1], size[NEAR]
@@ -225,7 +239,7 @@ def _move(h, hk, size, b, lo, hi):
 def gather(h, hk, size):
     """Every far key into the near area after the near keys (``hk[:count]`` then holds all keys, in no
     order; the ring is empty). ``spread`` puts them back."""
-    for b in range(NB):
+    for b in range(size[RING]):
         _move(h, hk, size, b, -HUGE - 1, HUGE + 1)
     return size[NEAR]
 
@@ -290,9 +304,9 @@ def _refill(h, hk, size):
     while size[NEAR] == 0:
         cur = size[CUR]
         size[CUR] = cur + 1
-        if _move(h, hk, size, cur & (NB - 1), cur, cur + 1) == 0:
+        if _move(h, hk, size, cur & (size[RING] - 1), cur, cur + 1) == 0:
             idle += 1
-            if idle == NB:  # a whole lap empty: jump to the earliest far cell
+            if idle == size[RING]:  # a whole lap empty: jump to the earliest far cell
                 _rebucket(h, hk, size, size[K])
                 idle = 0
     heapify(h, hk, size[NEAR])
@@ -302,9 +316,9 @@ def _refill(h, hk, size):
 def new_heap(capacity: int, rows: np.ndarray):
     """A queue of ``capacity`` slots holding ``rows``."""
     capacity = max(int(capacity), 16, len(rows))
-    chunks = capacity // CH + NB + 2
+    nb, chunks, length = _layout(capacity)
     h, hk = np.zeros((capacity, WIDTH)), np.zeros((capacity + chunks * CH + 1, 2))  # last: hk[-1]
-    size = np.empty(size_length(capacity), dtype=np.int64)
+    size = np.empty(length, dtype=np.int64)
     n = len(rows)
     h[:n] = rows
     hk[:n, 0], hk[:n, 1] = rows[:, 0], np.arange(n)
@@ -312,15 +326,17 @@ def new_heap(capacity: int, rows: np.ndarray):
     size[COUNT], size[FREE], size[K], size[FAR0] = n, capacity - n, K0, n
     hk[-1] = rows[:, 0].min() if n else 0.0, 2.0 ** K0
     size[HEADER:HEADER + capacity - n] = np.arange(capacity - 1, n - 1, -1)  # low slots are taken first
-    _empty_ring(size, capacity, chunks)
+    _empty_ring(size, capacity)
     spread(h, hk, size)
     return h, hk, size
 
 
-def _empty_ring(size, cap, chunks):
-    heads, tails, nxt, fill, free = _offsets(cap, chunks)
-    size[heads:nxt] = -1
-    size[free:free + chunks] = np.arange(chunks - 1, -1, -1)
+def _empty_ring(size, cap):
+    nb, chunks, _ = _layout(cap)
+    heads = HEADER + cap
+    size[RING] = nb
+    size[heads:heads + 2 * nb] = -1
+    size[heads + 2 * nb + 2 * chunks:] = np.arange(chunks - 1, -1, -1)
     size[FREE_CHUNKS] = chunks
 
 
@@ -330,14 +346,14 @@ def grow_heap(h, hk, size):
     n = int(gather(h, hk, size))
     h2 = np.zeros((2 * cap, WIDTH))
     h2[:cap] = h
-    chunks = 2 * cap // CH + NB + 2
+    _, chunks, length = _layout(2 * cap)
     hk2 = np.zeros((2 * cap + chunks * CH + 1, 2))
     hk2[:n], hk2[-1] = hk[:n], hk[-1]
-    size2 = np.empty(size_length(2 * cap), dtype=np.int64)
+    size2 = np.empty(length, dtype=np.int64)
     size2[:HEADER + free] = size[:HEADER + free]
     size2[HEADER + free:HEADER + free + cap] = np.arange(2 * cap - 1, cap - 1, -1)
     size2[FREE] = free + cap
-    _empty_ring(size2, 2 * cap, chunks)
+    _empty_ring(size2, 2 * cap)
     spread(h2, hk2, size2)
     return h2, hk2, size2
 
