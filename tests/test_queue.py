@@ -82,7 +82,7 @@ def play(m, ops):
         elif name == "purge":
             m.purge(arg)
         elif name == "recut" and m.size[Q.NEAR] == 0:
-            Q._rebucket(m.h, m.hk, m.size, arg)
+            Q._rebucket(m.h, m.hk, m.size, arg, False)
         else:
             m.pop()
         assert Q.count(m.size) == len(m.ref)
@@ -98,19 +98,19 @@ def test_pops_as_heapq(ops):
 
 
 def test_long_run_adapts_the_cells():
-    """Event rates changing by 1e4 (and queues of 3e3 to 4e4 rows): the cells re-cut both ways (from
-    too wide, through the near heap's bound), the order still heapq's."""
+    """Event rates changing by 1e4 and queues of 3e3 to 4e4 rows: a large queue goes two levels, its
+    cells re-cut both ways, a small one is one heap again; the order stays heapq's."""
     rng = np.random.default_rng(7)
     m = Mirror(64)
-    ks = []
-    for rate, rows in ((10.0, 3000), (1e5, 40_000), (1e3, 3000), (1e5, 3000)):
+    modes = []
+    for rate, rows in ((1e5, 40_000), (10.0, 40_000), (1e3, 3000)):
         for _ in range(3 * rows + 40_000):
             if not m.ref or (len(m.ref) < rows and rng.random() < 0.9):
                 dt = rng.exponential(rows / rate) if rng.random() < 0.9 else rng.uniform(0, 30)
                 m.push((m.now + dt, int(rng.integers(3)), int(rng.integers(5)), 0, 0, 0, 0.0, 0.0))
             else:
                 m.pop()
-        ks.append(int(m.size[Q.K]))
+        modes.append(None if m.size[Q.CUR] == Q.ONE else int(m.size[Q.K]))
     while m.ref:
         m.pop()
-    assert ks[0] < Q.K0 < ks[1] and ks[2] < ks[1], ks
+    assert modes[0] > Q.K0 > modes[1] and modes[2] is None, modes

@@ -24,11 +24,14 @@ before every far row: ``pop`` returns the very row one heap over all of them wou
 over distinct rows), and every result stays bit-identical.
 
 The cell width ``2**-k`` adapts (``_adapt``: to the pop rate per second of event time) so that one cell
-serves about ``AIM`` pops: fewer makes
-the ring's bookkeeping (a move per cell, later laps re-appended) count, more makes the near heap
-deeper and larger than the caches. Widths are powers of two so that ``t * 2**k`` is exact; re-cutting
-the cells re-buckets every far row (``_rebucket``, O(far)), so it happens only when the near heap is
-empty (or over NEAR_MAX keys) and at most once per ``far`` pops (amortised O(1) a pop).
+serves about ``AIM`` pops: fewer makes the ring's bookkeeping (a move per cell, later laps re-appended)
+count, more makes the near heap deeper and larger than the caches. Widths are powers of two so that
+``t * 2**k`` is exact; re-cutting the cells re-buckets every far row (``_rebucket``, O(far)), so it
+happens only when the near heap is empty (or over NEAR_MAX keys) and at most once per ``far`` pops
+(amortised O(1) a pop). A queue that fits the caches gains nothing from the ring (at 2e3 bombs it cost
+~15 %), so under NEAR_MAX / 4 rows it is one heap (``cur`` past every cell: ``ONE``) until it outgrows
+NEAR_MAX. Outdated rows are not dropped when a cell moves in: checking them would pay the row's and
+the bomb's cache misses that their pop pays anyway.
 
 ``size`` is an int64 array: the header (``[count, overflow flag, free count, ...]``, below), the free
 slots, then the ring (bucket heads and tails) and the pool's links. Nothing grows here: these functions
@@ -57,6 +60,7 @@ AIM = 2048  # pops a cell should serve (a near heap of ~1e3-1e4 keys)
 NEAR_MAX = 16 * AIM  # a near heap this large (512 kB of keys) re-cuts the cells finer
 K0, K_MIN, K_MAX = 4, -20, 40  # the first cell width (1/16 s) and the range of k
 HUGE = 1 << 62  # the cell of a time beyond 2**62 cells (inf): the last one
+ONE = HUGE + 1  # cur past every cell: all rows near, one heap (a small queue)
 
 
 def ring(cap: int) -> int:
@@ -262,13 +266,14 @@ def spread(h, hk, size):
 
 
 @njit(**FLAT)
-def _rebucket(h, hk, size, k):
-    """Cells of 2**-k s, ``cur`` the earliest row's cell (the near heap empty: pop refills it)."""
+def _rebucket(h, hk, size, k, one):
+    """Cells of 2**-k s, ``cur`` the earliest row's cell (the near heap empty: pop refills it); or, if
+    ``one``, no far rows at all (``cur`` past every cell: one heap, as long as the queue is small)."""
     n = gather(h, hk, size)
     first, scale = HUGE, math.ldexp(1.0, k)
     for i in range(n):
         first = min(first, cell(hk[i, 0], scale))
-    size[K], size[CUR], hk[-1, 1] = k, first, scale
+    size[K], size[CUR], hk[-1, 1] = k, ONE if one else first, scale
     spread(h, hk, size)
     size[POPS], size[FAR0] = 0, n
 
@@ -277,8 +282,9 @@ def _rebucket(h, hk, size, k):
 def _adapt(h, hk, size):
     """Re-cut the cells to 2**-k ~ AIM / (the pop rate since the last re-cut, per second of event time),
     when that moves k by 2 or more, or by 1 when the near heap outgrew NEAR_MAX (cells far too wide: it
-    would never run dry). Judged when the near heap is empty or too large, over at least max(far rows
-    then, AIM) pops, which pays for the re-cut."""
+    would never run dry). A queue of under NEAR_MAX / 4 rows is one heap (it fits the caches: the ring
+    would only add its moves), and becomes two levels when it outgrows NEAR_MAX. Judged when the near
+    heap is empty or over NEAR_MAX, over at least max(far rows then, AIM) pops, which pays for the re-cut."""
     pops, near, k = size[POPS], size[NEAR], size[K]
     if pops < max(size[FAR0], AIM):
         return
@@ -287,10 +293,17 @@ def _adapt(h, hk, size):
     want = K_MAX if not span > 0.0 else round(math.log2(max(pops / span, 1e-300) / AIM))
     want = min(max(want, K_MIN), K_MAX)
     hk[-1, 0] = t
-    if abs(want - k) >= 2 or (near > NEAR_MAX and want > k):
-        _rebucket(h, hk, size, want)
-    else:
-        size[POPS], size[FAR0] = 0, size[COUNT]
+    if size[CUR] == ONE:
+        if near > NEAR_MAX:
+            _rebucket(h, hk, size, want, False)
+            return
+    elif size[COUNT] < NEAR_MAX // 4:
+        _rebucket(h, hk, size, want, True)
+        return
+    elif abs(want - k) >= 2 or (near > NEAR_MAX and want > k):
+        _rebucket(h, hk, size, want, False)
+        return
+    size[POPS], size[FAR0] = 0, size[COUNT]
 
 
 @njit(**FLAT)
@@ -307,7 +320,7 @@ def _refill(h, hk, size):
         if _move(h, hk, size, cur & (size[RING] - 1), cur, cur + 1) == 0:
             idle += 1
             if idle == size[RING]:  # a whole lap empty: jump to the earliest far cell
-                _rebucket(h, hk, size, size[K])
+                _rebucket(h, hk, size, size[K], False)
                 idle = 0
     heapify(h, hk, size[NEAR])
 
@@ -323,7 +336,7 @@ def new_heap(capacity: int, rows: np.ndarray):
     h[:n] = rows
     hk[:n, 0], hk[:n, 1] = rows[:, 0], np.arange(n)
     size[:HEADER] = 0
-    size[COUNT], size[FREE], size[K], size[FAR0] = n, capacity - n, K0, n
+    size[COUNT], size[FREE], size[K], size[FAR0], size[CUR] = n, capacity - n, K0, n, ONE
     hk[-1] = rows[:, 0].min() if n else 0.0, 2.0 ** K0
     size[HEADER:HEADER + capacity - n] = np.arange(capacity - 1, n - 1, -1)  # low slots are taken first
     _empty_ring(size, capacity)
