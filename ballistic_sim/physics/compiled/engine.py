@@ -30,7 +30,7 @@ crossings of an aging frame, see loop.py).
 Memory, per particle (about 0.75 kB; N = 2e6 needs ~1.5 GB plus the collision rows): state F 80 B
 and I 104 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
 bucket heads 16-32 B (int64, load 1/4 to 1/2, cells only) or the column-wise copy of the airborne
-anchors 88 B (all pairs only), the event heap 88 B a slot (64 B row, 16 B key, 8 B free list) with at
+anchors 88 B (all pairs only), the event queue ~105 B a slot (64 B row, 16 B key, 16 B for its bucket's copy, 8 B free list, chunk links; queue.py) with at
 least 4 slots per bomb (deposit, crossing, pending contacts, outdated rows not yet popped); when it is
 3/4 full, the outdated rows are purged (loop.purge) and it doubles only if still over half full. The
 event log is 9 B an event (~3 a bomb). Each collision adds a 248-byte row
