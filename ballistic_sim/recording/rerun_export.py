@@ -89,6 +89,7 @@ def _collect(recording: Recording) -> _Collected:
     from std_msgs.msg import String
 
     c = _Collected()
+
     def each(field: str, add):  # a batch of events (events:=batched), each as its own message
         return lambda batch: [add(e) for e in getattr(batch, field)]
 

@@ -141,8 +141,8 @@ class EruptionNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))
         self.settings = parse_settings({name: self.get_parameter(name).value for name in PARAMETERS})
         s = self.settings
-        self.pubs = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in topics.ERUPTION_TOPICS
-                     if t in (topics.SCENE, topics.STATUS) or t in data_topics(s.scene, s.publish_clock, s.events)}
+        published = (topics.SCENE, topics.STATUS, *data_topics(s.scene, s.publish_clock, s.events))
+        self.pubs = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in published}
         self.flow = AckWindow(self.pubs)  # never outrun reliable subscribers: lossless, bounded memory
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)

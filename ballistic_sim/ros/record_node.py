@@ -56,6 +56,9 @@ class RecorderNode(Node):
         self.done = False
         self.received = {t.name: 0 for t in selected}  # messages per topic
         self.events_in = {t.name: 0 for t in (topics.BURSTS, topics.COLLISIONS, topics.DEPOSITS)}  # events per kind
+        # the kinds of event this recorder receives (on their own topic or in batches): the completion checks these
+        self._event_kinds = {t.name for t in selected if t.name in self.events_in} | \
+            {topics.BATCHES[t.name].name for t in selected if t.name in topics.BATCHES}
         self._pending: list = []  # heap of (log_ns, arrival, topic, data, wall)
         self._unstamped: list = []  # waiting for the first stamp (latched messages at start-up)
         self._latest_ns: int | None = None
@@ -120,9 +123,7 @@ class RecorderNode(Node):
         s, got = self._final_status, self.events_in
         want = {topics.BURSTS.name: s.bursts_done, topics.COLLISIONS.name: s.collisions,
                 topics.DEPOSITS.name: s.deposited}
-        recorded = {name for name in self._topics if name in want} | \
-            {topics.BATCHES[name].name for name in self._topics if name in topics.BATCHES}
-        return all(got[name] >= n for name, n in want.items() if name in recorded)
+        return all(got[name] >= n for name, n in want.items() if name in self._event_kinds)
 
     def completion(self, signum: int | None) -> tuple[bool, str]:
         """(complete, why): the eruption finished and every event it reported arrived, or how far it got."""

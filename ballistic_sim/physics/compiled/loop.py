@@ -32,7 +32,7 @@ from .kernels import FLAT, INLINE
 from .layout import (ADAPT, AIRBORNE, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, DEPOSIT,
                      DUPLICATES, FRAME_T, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, PROCESSED, PURGED, STALE, STALE_CROSSINGS,
                      STATUS, THETA, VER)
-from .queue import HEADER, gather, pop, push, spread
+from .queue import COUNT, FREE, HEADER, OVER, gather, pop, push, spread
 
 OK, STORM, OVERFLOW, ROOM, GROW = 0, 1, 2, 3, 4
 outdated_compiled = njit(**INLINE)(outdated)
@@ -60,12 +60,12 @@ def purge(S):
         kind = int(h[s, 1])
         if stale(S.I, kind, int(h[s, 2]), int(h[s, 3]), int(h[s, 4]), int(h[s, 5])):
             cnt[STALE_CROSSINGS if kind == CROSSING else STALE] += 1
-            qsize[HEADER + qsize[2]] = s
-            qsize[2] += 1
+            qsize[HEADER + qsize[FREE]] = s
+            qsize[FREE] += 1
         else:
             hk[m, 0], hk[m, 1] = hk[k, 0], hk[k, 1]
             m += 1
-    qsize[0] = m
+    qsize[COUNT] = m
     spread(h, hk, qsize)
     cnt[PURGED] += n - m
 
@@ -84,12 +84,12 @@ def run(S):
     """
     I, cnt, pf, pi, dup, qsize = S.I, S.cnt, S.pf, S.pi, S.dup, S.qsize
     cells = pi[COLLISIONS_ON] and pi[CELLS]
-    while qsize[0] > 0:
-        if qsize[1]:  # a push found the heap full: the engine runs again with a larger one
+    while qsize[COUNT] > 0:
+        if qsize[OVER]:  # a push found the heap full: the engine runs again with a larger one
             return OVERFLOW, 0.0
-        if 4 * qsize[0] > 3 * S.h.shape[0]:  # drop the outdated rows first; grow only if still over half full
+        if 4 * qsize[COUNT] > 3 * S.h.shape[0]:  # drop the outdated rows first; grow only if still over half full
             purge(S)
-            if 2 * qsize[0] > S.h.shape[0]:
+            if 2 * qsize[COUNT] > S.h.shape[0]:
                 return GROW, 0.0
         if cnt[N_LOG] == S.log_kind.shape[0] or cnt[N_ROWS] == S.rows.shape[0]:
             return ROOM, 0.0
