@@ -49,13 +49,15 @@ DATA = [t for t in topics.ERUPTION_TOPICS if t not in (topics.SCENE, topics.STAT
 DEADLINE_S = 1800.0
 
 
-def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None, events: str = "each") -> dict:
+def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None, events: str = "each",
+             segment_events: int | None = None) -> dict:
     """One run of the node (from ``tree``'s sources if given, else this package's), with ``events``
-    (the node's parameter; "each" is what a tree from before the parameter does)."""
+    (the node's parameter; "each" is what a tree from before the parameter does) and ``segment_events``
+    (None: the node's default)."""
     context = Context()
     rclpy.init(context=context)
     node = rclpy.create_node("rtf_bench", context=context)
-    counts, nbytes = {}, {}
+    counts, nbytes, first = {}, {}, []
     in_batches = {topics.COLLISIONS.name: 0, topics.DEPOSITS.name: 0}  # events received inside batches
     if subscribe_all:
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
@@ -63,6 +65,8 @@ def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None, eve
             counts[t.name] = nbytes[t.name] = 0
 
             def on_message(data, name=t.name):
+                if not first:
+                    first.append(time.monotonic())
                 counts[name] += 1
                 nbytes[name] += len(data)
                 if name in topics.BATCHES:
@@ -76,6 +80,8 @@ def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None, eve
     args = ["-p", f"scene:={scene_path}", "-p", "real_time_factor:=0.0"]
     if events != "each":
         args += ["-p", f"events:={events}"]
+    if segment_events is not None:
+        args += ["-p", f"segment_events:={segment_events}"]
     if subscribe_all:
         args += ["-p", "wait_for_subscribers:=1"]
     start = time.monotonic()
@@ -123,9 +129,15 @@ def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None, eve
             "streaming_cpu_s": cpu, "sim_s_per_streaming_cpu_s": sim / cpu if cpu else None,
             "particles": int(particles), "collisions": int(collisions), "process_wall_s": time.monotonic() - start,
             "node_peak_rss_mb": usage.ru_maxrss / 1024, "node_cpu_s": usage.ru_utime + usage.ru_stime,
+            "first_message_s": first[0] - start if first else None,
             "messages_received": counts,
             "mb_received": round(sum(nbytes.values()) / 1e6, 1),
             "events_complete": complete() if subscribe_all and final else None}
+
+
+def first_message(run: dict) -> str:
+    t = run["first_message_s"]
+    return "" if t is None else f", first message {t:.1f} s after the node's start"
 
 
 def main() -> None:
@@ -138,19 +150,27 @@ def main() -> None:
     parser.add_argument("--json", type=Path, help="also write the results here")
     parser.add_argument("--events", action="append", choices=("each", "batched"),
                         help="the node's events parameter for this tree (repeat to compare both; default each)")
+    parser.add_argument("--segment-events", action="append", type=int, metavar="N",
+                        help="the node's segment_events parameter for this tree (repeat to compare; default: the "
+                             "node's own; 0: the whole run before the first message)")
+    parser.add_argument("--only", choices=("all", "none"), help="only the runs with every topic subscribed (all) "
+                        "or with no data subscriber (none)")
     args = parser.parse_args()
     scene = load_scene(args.scene, args.set)
     scene_path = Path(tempfile.mkdtemp()) / "scene.yaml"
     dump_scene(scene, scene_path)
     modes = args.events or ["each"]
-    trees = {f"this tree{'' if modes == ['each'] else f', events {m}'}": (None, m) for m in modes}
-    trees |= {f"baseline {args.baseline}": (args.baseline.resolve(), "each")} if args.baseline else {}
+    segments = args.segment_events or [None]
+    trees = {f"this tree{'' if modes == ['each'] else f', events {m}'}"
+             f"{'' if n is None else f', segment_events {n}'}": (None, m, n) for m in modes for n in segments}
+    trees |= {f"baseline {args.baseline}": (args.baseline.resolve(), "each", None)} if args.baseline else {}
     results = {"scene": args.scene, "set": args.set, "load_average_at_start": os.getloadavg()}
-    for label, subscribe in (("all topics subscribed", True), ("no data subscribers", False)):
+    kinds = (("all topics subscribed", True), ("no data subscribers", False))
+    for label, subscribe in kinds if args.only is None else kinds[args.only == "none":][:1]:
         runs = {name: [] for name in trees}
         for _ in range(args.repeat):
-            for name, (tree, events) in trees.items():
-                runs[name].append(run_once(str(scene_path), subscribe, tree, events))
+            for name, (tree, events, n) in trees.items():
+                runs[name].append(run_once(str(scene_path), subscribe, tree, events, n))
         for name, rs in runs.items():
             rtfs = [r["real_time_factor"] for r in rs]
             per_cpu = [r["sim_s_per_streaming_cpu_s"] for r in rs if r["sim_s_per_streaming_cpu_s"]]
@@ -160,7 +180,7 @@ def main() -> None:
             print(f"{label + ', ' + name:>40}: median real-time factor {statistics.median(rtfs):7.2f}  "
                   f"(runs: {', '.join(f'{x:.2f}' for x in rtfs)}; sim s per streaming CPU s "
                   f"{f'{cpu:.1f}' if cpu else 'n/a'}; {rs[0]['particles']} bombs, {rs[0]['sim_time_s']:.1f} s of sim, "
-                  f"node peak RSS {rs[0]['node_peak_rss_mb']:.0f} MB)", flush=True)
+                  f"node peak RSS {rs[0]['node_peak_rss_mb']:.0f} MB{first_message(rs[0])})", flush=True)
     if args.json:
         args.json.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
 

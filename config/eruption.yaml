@@ -14,3 +14,5 @@ eruption:
     engine: compiled             # compiled (numba) or python (the reference engine): same messages
     events: each                 # each: a message per collision and deposit; batched: one per state tick
                                  # (/eruption/collision_batches, /eruption/deposit_batches; for 2e4 bombs and more)
+    segment_events: 65536        # the run is computed ~this many events at a time as it streams (memory: one
+                                 # window of events); 0: the whole eruption before the first message

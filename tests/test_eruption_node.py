@@ -217,6 +217,7 @@ def test_markers_are_well_formed_and_nothing_leaks(streamed):
     (["-p", "wait_for_topics:=[/eruption/deposits, /nope]"], "wait_for_topics': /nope not streamed"),
     (["-p", "wait_for_topics:=[/thermal/image_raw]"], "wait_for_topics"),  # no camera in this scene
     (["-p", "events:=grouped"], "parameter 'events'"),
+    (["-p", "segment_events:=-5"], "parameter 'segment_events'"),
     (["-p", "events:=batched", "-p", "wait_for_topics:=[/eruption/deposits]"], "/eruption/deposits not streamed"),
 ])
 def test_bad_parameters_are_refused(args, message):

@@ -236,11 +236,13 @@ def test_replay_republishes_with_clock(offline):
 
 def test_batched_events_through_the_node(scene_file, tmp_path):
     """events:=batched: the node publishes the offline path's batches, the recorder records them all and
-    counts the events inside them, so the file is complete."""
+    counts the events inside them, so the file is complete. (The node computes the run ~40 events at a
+    time as it streams, the offline file from one whole run: the same bytes.)"""
     offline_path = tmp_path / "offline.mcap"
-    record_offline(StreamConfig(scene=SCENE, seed=SCENE.seed, state_rate=STATE_RATE, events="batched"), offline_path)
+    record_offline(StreamConfig(scene=SCENE, seed=SCENE.seed, state_rate=STATE_RATE, events="batched",
+                                segment_events=0), offline_path)
     out = tmp_path / "recorded.mcap"
-    record_live(scene_file, out, rtf=0.0, params=["events:=batched"])
+    record_live(scene_file, out, rtf=0.0, params=["events:=batched", "segment_events:=40"])
     got, want = payloads(out), payloads(offline_path)
     assert {topics.COLLISION_BATCHES.name, topics.DEPOSIT_BATCHES.name} <= set(want) == set(got)
     assert not {topics.COLLISIONS.name, topics.DEPOSITS.name} & set(want)

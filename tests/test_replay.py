@@ -13,7 +13,7 @@ from ballistic_sim.config_files import resolve_scene_path
 from ballistic_sim.physics.compiled import SteppedRun
 from ballistic_sim.physics.compiled.engine import CompiledEngine
 from ballistic_sim.physics.engine import EngineConfig
-from ballistic_sim.physics.replay import ArrayReplay
+from ballistic_sim.physics.replay import SEGMENT_EVENTS, ArrayReplay
 from ballistic_sim.physics.sampling import sample
 from ballistic_sim.physics.scene import load_scene
 from ballistic_sim.physics.timeline import StateTick, Timeline
@@ -47,10 +47,10 @@ def per_event_ticks(scene, rate):
     return initial, ticks
 
 
-def array_ticks(scene, initial, rate, max_rows):
+def array_ticks(scene, initial, rate, max_rows, segment_events=SEGMENT_EVENTS):
     config = EngineConfig.from_scene(scene)
     engine = CompiledEngine(initial, config, "auto")
-    replay = ArrayReplay(engine, config.flight_for(initial), rate)
+    replay = ArrayReplay(engine, config.flight_for(initial), rate, segment_events)
     out = []
     for chunk in replay.chunks(max_rows):
         assert len(chunk.tick) == 1 or chunk.offsets[-1] <= max_rows, "a chunk is O(max_rows)"
@@ -66,8 +66,10 @@ def test_the_array_replay_gives_the_timelines_ticks_bit_for_bit(name):
     scene = scene_of(name)
     rate = 7.0  # off the burst grid: pieces open and close between ticks
     initial, ref = per_event_ticks(scene, rate)
-    for max_rows in (1, 100, 1 << 18):  # a tick per chunk, some, all
-        got = array_ticks(scene, initial, rate, max_rows)
+    # a tick per chunk, some, all; the run computed a tick at a time, in segments of ~40 events, or at once
+    for max_rows, segment_events in [(1, SEGMENT_EVENTS), (100, SEGMENT_EVENTS), (1 << 18, SEGMENT_EVENTS),
+                                     (100, 1), (1 << 18, 1), (7, 40), (1 << 18, None)]:
+        got = array_ticks(scene, initial, rate, max_rows, segment_events)
         assert len(got) == len(ref) > 2
         for r, g in zip(ref, got):
             assert r[:4] == g[:4]
@@ -112,6 +114,23 @@ def test_a_small_chunk_gives_the_same_bytes():
     assert list(small.messages()) == list(EruptionStream(config).messages())
 
 
+@pytest.mark.parametrize("events", ["each", "batched"])
+def test_the_run_in_small_segments_gives_the_same_bytes_in_a_bounded_window(events):
+    """Computed ~30 events at a time as it streams, the eruption's messages are the same bytes as from
+    one whole run, and the replay never holds more than a window of them."""
+    scene = scene_of("vacuum")
+    config = StreamConfig(scene=scene, seed=scene.seed, events=events, segment_events=0)
+    whole = list(EruptionStream(config).messages())
+    stream = EruptionStream(dataclasses.replace(config, segment_events=30))
+    assert stream.batched.replay.segment_events == 30
+    replay, got, window = stream.batched.replay, [], 0
+    while out := stream.next():
+        got += out
+        window = max(window, replay.n_events - replay.w0)
+    assert got == whole[1:]
+    assert replay.n_events > 500 and window < replay.n_events / 4, (window, replay.n_events)
+
+
 def test_batched_stamps_and_records_are_the_scalar_ones():
     t = np.array([0.0, 1.5, 2.9999999996, 2.9999999995, 1e6 + 0.1234567895, 31.332489558, 7.0000000005])
     sec, nanosec = wire.stamps(t)
@@ -126,13 +145,16 @@ def test_batched_stamps_and_records_are_the_scalar_ones():
         wire.stamps(np.array([1.0, -1.0]))
 
 
-@pytest.mark.parametrize("extra, events", [([], "each"), (["air={}", "air.wind.speed=8"], "each"), ([], "batched")],
-                         ids=["vacuum", "air", "batched events"])
-def test_thermal_frames_from_the_array_replay_are_the_per_event_ones(extra, events):
+@pytest.mark.parametrize("extra, events, segment_events", [
+    ([], "each", SEGMENT_EVENTS), (["air={}", "air.wind.speed=8"], "each", SEGMENT_EVENTS), ([], "batched", SEGMENT_EVENTS),
+    ([], "each", 1), ([], "batched", 1)], ids=["vacuum", "air", "batched events", "tiny segments", "batched, tiny"])
+def test_thermal_frames_from_the_array_replay_are_the_per_event_ones(extra, events, segment_events):
     """A camera takes each frame's state from the replay after the events handed out so far, as from
-    the stepped engine: the same frames, interleaved at the same places."""
+    the stepped engine: the same frames, interleaved at the same places (also with the run computed a
+    tick at a time: frames between ticks drawn from the window)."""
     scene = load_scene(resolve_scene_path("stromboli_thermal"), ["bursts.last_burst_time=0.5", *extra])
-    config = StreamConfig(scene=scene, seed=3, state_rate=10.0, marker_rate=5.0, events=events)
+    config = StreamConfig(scene=scene, seed=3, state_rate=10.0, marker_rate=5.0, events=events,
+                          segment_events=segment_events)
     batched, per_event = EruptionStream(config), EruptionStream(dataclasses.replace(config, batched=False))
     assert batched.batched is not None
     a, b = list(batched.messages()), list(per_event.messages())

@@ -2,7 +2,7 @@
 
 ``Timeline`` over ``SteppedRun`` hands out the same items one Python object at a time, moving the
 trajectory anchors on event by event and gathering the airborne bombs per tick. Here the run's log is
-turned once into *pieces* (a bomb's flight from one of its events, burst or collision, to the next,
+turned into *pieces* (a bomb's flight from one of its events, burst or collision, to the next,
 collision or deposition: its anchor, and the log positions where it starts and ends), and a chunk of
 consecutive ticks is answered at once: which pieces are open at each tick, and where their bombs are.
 
@@ -14,7 +14,14 @@ last event when ``t`` is that event's time, else ``t - origin``). The flight mod
 rows of a chunk together: its ``advance`` is elementwise (the parabola's arithmetic; drag's per-bomb
 dense output), so the values do not depend on how rows are batched.
 
-Memory: the pieces are O(events) (as the run's own log); a chunk is O(its ticks x bombs airborne).
+The run is computed in *segments* as the replay goes (``CompiledEngine.advance``: the loop pauses at a
+horizon and resumes, the same events), so memory is a window of events, not the whole run's: the
+window holds the events after the last tick handed out and the segment's new ones, and the pieces
+still open where it starts are carried into it (at most one a bomb: O(bombs airborne)). A segment
+reaches a tick a little past its horizon's, so that every event at or before the tick is in; a tick is
+handed out once an event after it is known or the run is over (only then can it be the closing tick).
+Segments aim at ``segment_events`` events (their length in ticks adapts); ``None`` runs the whole
+eruption as one (the outputs then are the engine's own buffers, no copy).
 """
 from __future__ import annotations
 
@@ -23,6 +30,11 @@ from typing import Iterator, NamedTuple
 import numpy as np
 
 from .compiled import layout as L
+from .compiled.engine import Segment
+
+SEGMENT_EVENTS = 1 << 16  # events a compiled segment aims at: ~45 MB of window and pieces at most
+_OPEN = np.iinfo(np.int64).max  # a piece's end while its bomb's next event is not computed yet
+_MARGIN = 1e-9  # a segment's horizon past its last tick (relative): every event at or before the tick is in
 
 
 class Chunk(NamedTuple):
@@ -43,115 +55,229 @@ class Chunk(NamedTuple):
     n_collisions: np.ndarray  # (R,) int64: each bomb's collisions before the tick
 
 
+class Events(NamedTuple):
+    """The log's events ``[e0, e1)``: kind, reference (burst index, bomb id, or the collision's row in
+    ``ArrayReplay.collision_rows``) and absolute time."""
+
+    kind: np.ndarray
+    ref: np.ndarray
+    t: np.ndarray
+
+
 class NotReplayable(Exception):
     """Raised for runs this replay does not take (the stream then steps the run event by event)."""
 
 
 class ArrayReplay:
-    """The Timeline of one compiled run (``engine.run()`` done) at ``state_rate``, chunk by chunk."""
+    """The Timeline of one compiled run at ``state_rate``, chunk by chunk, computing the run segment by
+    segment (or taking ``engine.run()``'s whole result if it was run already)."""
 
-    def __init__(self, engine, flight, state_rate: float):
+    def __init__(self, engine, flight, state_rate: float, segment_events: int | None = SEGMENT_EVENTS):
         if not state_rate > 0:
             raise ValueError(f"state_rate must be > 0 Hz, got {state_rate!r}")
-        r = engine.run()
-        initial, origin = engine.initial, engine.origin
-        self.run, self.flight, self.origin, self.rate = r, flight, origin, float(state_rate)
-        kind, ref = r.log_kind.astype(np.int64), r.log_ref.astype(np.int64)
-        n_events = len(kind)
-        if n_events == 0:
+        if segment_events is not None and not segment_events >= 1:
+            raise ValueError(f"segment_events must be >= 1 or None, got {segment_events!r}")
+        self.engine, self.flight, self.origin, self.rate = engine, flight, engine.origin, float(state_rate)
+        self.segment_events = segment_events
+        self._span = 1  # ticks a segment reaches (adapted to segment_events)
+        self._next_tick = 0  # the next tick to hand out
+        self._cut = 0  # the events before it
+        self.n_ticks = 0  # ticks known so far; every tick once the run is over
+        self.over = False  # the run is over (its last segment is in the window)
+        self.n_events = 0  # events computed so far
+        # the window: events [w0, n_events), their collision rows, and the clock of event w0 - 1
+        self.w0 = 0
+        self.kind = self.ref = np.zeros(0, np.int64)
+        self.t_events = self.t_local_events = np.zeros(0)
+        self.collision_rows, self.collision_pairs = np.zeros((0, L.ROW_COLUMNS)), np.zeros((0, 2), np.int64)
+        self._before = (self.origin, 0.0)
+        self._all = _no_pieces()  # every piece open in the window (airborne_state, carrying)
+        self._extend()
+        if self.over and self.n_events == 0:
             raise NotReplayable("no events")
-        # each event's time on the engine clock and absolute, as CompiledEngine._times gives them
-        t_local, t = np.empty(n_events), np.empty(n_events)
+
+    # -- segments --------------------------------------------------------------------------------------
+    @property
+    def landing(self) -> np.ndarray:
+        """(N, LAND_COLUMNS): the depositions so far (layout's L_ columns; final once a bomb landed)."""
+        return self.engine.landing
+
+    @property
+    def n_collisions(self) -> np.ndarray:
+        """(N,) each bomb's collisions in the segments so far (final for a bomb that landed)."""
+        return self.engine.n_collisions
+
+    def _extend(self) -> None:
+        """Compute segments until the window holds a tick to hand out (or the run is over)."""
+        while True:
+            if self._next_tick < self.n_ticks or self.over:
+                return
+            segment, reach = self._segment()
+            self._window(segment)
+            self._ticks(reach)
+            self._pieces()
+
+    def _segment(self):
+        """The engine's next segment, and the last tick it makes known (None: all, the run being over)."""
+        engine = self.engine
+        if engine.result is not None:  # run() already ran: its whole log is one segment
+            r = engine.result
+            return Segment(r.log_kind, r.log_ref, r.collision_rows, r.collision_pairs, done=True), None
+        if self.segment_events is None:
+            return engine.advance(np.inf), None
+        reach = self.n_ticks + self._span - 1
+        horizon = reach / self.rate
+        segment = engine.advance(horizon + _MARGIN * (1.0 + abs(self.origin) + horizon))
+        n = len(segment.log_kind)
+        self._span = int(min(4 * self._span, max(1, self._span * self.segment_events // n))) if n else 4 * self._span
+        return segment, reach
+
+    def _window(self, segment) -> None:
+        """The window: the events after the last tick handed out, then the segment's."""
+        kind, ref = segment.log_kind.astype(np.int64), segment.log_ref.astype(np.int64)
+        initial, origin, landing = self.engine.initial, self.origin, self.engine.landing
+        t_local, t = np.empty(len(kind)), np.empty(len(kind))
         b, d, c = kind == L.BURST, kind == L.DEPOSIT, kind == L.COLLISION
         t_local[b] = np.asarray(initial.burst_times, float)[ref[b]] - origin
         t[b] = t_local[b] + origin
-        t_local[d], t[d] = r.landing[ref[d], L.L_T_LOCAL], r.landing[ref[d], L.L_T]
-        t_local[c], t[c] = r.collision_rows[ref[c], L.R_T_LOCAL], r.collision_rows[ref[c], L.R_T]
-        if np.any(np.diff(t) < 0):  # the Timeline's order rule assumes a time-ordered log
+        t_local[d], t[d] = landing[ref[d], L.L_T_LOCAL], landing[ref[d], L.L_T]
+        rows = segment.collision_rows
+        t_local[c], t[c] = rows[ref[c], L.R_T_LOCAL], rows[ref[c], L.R_T]
+        cut = self._cut  # the first event after the last tick handed out: the new window starts there
+        self._before = ((self.t_events[cut - 1 - self.w0], self.t_local_events[cut - 1 - self.w0])
+                        if cut > self.w0 else self._before)
+        keep = slice(cut - self.w0, None)
+        tail = self.kind[keep]
+        if len(tail):  # the new segment's rows come after the kept ones
+            held = np.flatnonzero(tail == L.COLLISION)
+            kept_rows = self.ref[keep][held]
+            ref[c] += len(kept_rows)
+            tail_ref = self.ref[keep].copy()
+            tail_ref[held] = np.arange(len(kept_rows))
+            rows = np.concatenate([self.collision_rows[kept_rows], rows])
+            pairs = np.concatenate([self.collision_pairs[kept_rows], segment.collision_pairs])
+            kind, ref = np.concatenate([tail, kind]), np.concatenate([tail_ref, ref])
+            t, t_local = np.concatenate([self.t_events[keep], t]), np.concatenate([self.t_local_events[keep], t_local])
+        else:
+            pairs = segment.collision_pairs
+        if np.any(np.diff(t) < 0) or (len(t) and t[0] < self._before[0]):  # the tick rule needs a time-ordered log
             raise NotReplayable("event times are not in order")
+        self._carry = self._open_at(cut)
+        self.w0, self.n_events, self.over = cut, cut + len(kind), segment.done
         self.kind, self.ref, self.t_events, self.t_local_events = kind, ref, t, t_local
-        self._ticks(t, t_local)
-        self._pieces(engine, kind, ref, b, c, d, t_local)
-        self._next_tick = 0
-        self._open = np.zeros(0, np.int64)  # pieces open at the last chunk, by bomb
-        self._added = 0  # pieces (by first tick) taken into the open set so far
+        self.collision_rows, self.collision_pairs = rows, pairs.astype(np.int64, copy=False)
 
-    def _ticks(self, t, t_local) -> None:
-        """Tick times, their engine clock and the events before each (``Timeline.next``'s rule)."""
-        origin, now = self.origin, t[-1]
-        n = int(np.ceil((now - origin) * self.rate)) + 2
-        while True:  # enough grid ticks to pass the last event
-            grid = origin + np.arange(n) / self.rate
-            if grid[-1] >= now:
-                break
-            n *= 2
-        before = np.searchsorted(t, grid, side="right")  # the events at or before each grid tick
-        count = int(np.argmax(before == len(t))) + 1  # the first tick after every event closes
+    def _ticks(self, reach: int | None) -> None:
+        """The window's ticks (``Timeline.next``'s rule): the grid ticks up to ``reach`` that an event
+        is known to follow, or, the run being over, every one up to the closing tick at the last event."""
+        k0, origin, t = self._next_tick, self.origin, self.t_events
+        if self.over:
+            now = t[-1] if len(t) else self._before[0]
+            n = max(2, int(np.ceil((now - origin) * self.rate)) + 2 - k0)
+            while True:  # enough grid ticks to pass the last event
+                grid = origin + np.arange(k0, k0 + n) / self.rate
+                if grid[-1] >= now:
+                    break
+                n *= 2
+        else:
+            grid = origin + np.arange(k0, reach + 1) / self.rate
+        before = self.w0 + np.searchsorted(t, grid, side="right")  # the events at or before each tick
+        if self.over:
+            count = int(np.argmax(before == self.n_events)) + 1  # the first tick after every event closes
+        else:
+            count = int(np.searchsorted(before, self.n_events, side="left"))  # ticks an event follows
         tick_t, before = grid[:count].copy(), before[:count]
-        last = before - 1  # the last event before each tick: the clock it leaves
-        on_event = tick_t == t[last]
-        tick_local = np.where(on_event, t_local[last], tick_t - origin)
-        tick_t[-1], tick_local[-1] = now, t_local[-1]  # the closing tick, at the last event
-        self.tick_t, self.tick_local, self.events_before = tick_t, tick_local, before
-        self.n_ticks = count
+        last = before - 1 - self.w0  # the last event before each tick: the clock it leaves
+        prior = last < 0  # event w0 - 1, before the window
+        last_t = np.where(prior, self._before[0], t[np.maximum(last, 0)] if len(t) else self._before[0])
+        last_local = np.where(prior, self._before[1],
+                              self.t_local_events[np.maximum(last, 0)] if len(t) else self._before[1])
+        on_event = tick_t == last_t
+        tick_local = np.where(on_event, last_local, tick_t - origin)
+        if self.over:  # the closing tick, at the last event
+            tick_t[-1], tick_local[-1] = (t[-1], self.t_local_events[-1]) if len(t) else self._before
+        self._k0, self._tick_t, self._tick_local, self._eb = k0, tick_t, tick_local, before
+        self.n_ticks = k0 + count
 
-    def _pieces(self, engine, kind, ref, b, c, d, t_local) -> None:
-        r, initial = self.run, engine.initial
-        # bursts: one piece per member, from the initial state
-        bursts = np.flatnonzero(b)
+    def _pieces(self) -> None:
+        """The window's pieces: those carried in (open where it starts), then one per member of each
+        burst and two per collision (i and j, from their states after the contact), each ending at its
+        bomb's next piece, else its deposition, else open past the window."""
+        engine, initial = self.engine, self.engine.initial
+        kind, ref, w0 = self.kind, self.ref, self.w0
+        bursts = np.flatnonzero(kind == L.BURST)
         sizes = engine._mstart[ref[bursts] + 1] - engine._mstart[ref[bursts]]
         members = np.concatenate([engine._members[engine._mstart[k]:engine._mstart[k + 1]] for k in ref[bursts]]
                                  ) if len(bursts) else np.zeros(0, np.int64)
         b_start = np.repeat(bursts, sizes)
-        # collisions: a piece for i and one for j, from their states after the contact
-        hits = np.flatnonzero(c)
-        rows = r.collision_rows[ref[hits]]
-        pairs = r.collision_pairs[ref[hits]].astype(np.int64)
-        bomb = np.concatenate([members, pairs[:, 0], pairs[:, 1]])
-        start = np.concatenate([b_start, hits, hits])
-        t0 = np.concatenate([t_local[b_start], rows[:, L.R_T_LOCAL], rows[:, L.R_T_LOCAL]])
-        p0 = np.concatenate([initial.position[members], rows[:, L.R_POS_I:L.R_POS_I + 3],
+        hits = np.flatnonzero(kind == L.COLLISION)
+        rows = self.collision_rows[ref[hits]]
+        pairs = self.collision_pairs[ref[hits]]
+        c = self._carry
+        bomb = np.concatenate([c["bomb"], members, pairs[:, 0], pairs[:, 1]])
+        start = np.concatenate([np.full(len(c["bomb"]), -1, np.int64), w0 + b_start, w0 + hits, w0 + hits])
+        first_ncoll = np.concatenate([c["ncoll"], np.zeros(len(members) + 2 * len(hits), np.int64)])
+        t0 = np.concatenate([c["t0"], self.t_local_events[b_start], rows[:, L.R_T_LOCAL], rows[:, L.R_T_LOCAL]])
+        p0 = np.concatenate([c["p0"], initial.position[members], rows[:, L.R_POS_I:L.R_POS_I + 3],
                              rows[:, L.R_POS_J:L.R_POS_J + 3]])
-        v0 = np.concatenate([initial.velocity[members], rows[:, L.R_V_I:L.R_V_I + 3], rows[:, L.R_V_J:L.R_V_J + 3]])
+        v0 = np.concatenate([c["v0"], initial.velocity[members], rows[:, L.R_V_I:L.R_V_I + 3],
+                             rows[:, L.R_V_J:L.R_V_J + 3]])
         order = np.lexsort((start, bomb))  # by bomb, then in log order
-        bomb, start, t0, p0, v0 = bomb[order], start[order], t0[order], p0[order], v0[order]
+        bomb, start, t0, p0, v0, first_ncoll = (a[order] for a in (bomb, start, t0, p0, v0, first_ncoll))
         first = np.r_[True, bomb[1:] != bomb[:-1]]
-        # a piece ends at its bomb's next piece, else at its deposition (never: the end of the log)
-        deposit_at = np.full(len(initial), len(kind), np.int64)
-        deposit_at[ref[d]] = np.flatnonzero(d)
-        end = deposit_at[bomb]
-        end[:-1] = np.where(first[1:], end[:-1], start[1:])
-        ordinal = np.arange(len(bomb)) - np.maximum.accumulate(np.where(first, np.arange(len(bomb)), 0))
+        end = np.full(len(bomb), _OPEN, np.int64)  # a piece ends at its bomb's deposition in the window ...
+        landed = np.flatnonzero(kind == L.DEPOSIT)
+        if len(landed):
+            by_bomb = np.argsort(ref[landed])
+            landed_bombs = ref[landed][by_bomb]
+            at = np.minimum(np.searchsorted(landed_bombs, bomb), len(landed_bombs) - 1)
+            end = np.where(landed_bombs[at] == bomb, w0 + landed[by_bomb][at], _OPEN)
+        end[:-1] = np.where(first[1:], end[:-1], start[1:])  # ... or at its next piece
+        group = np.maximum.accumulate(np.where(first, np.arange(len(bomb)), 0))
+        ncoll = first_ncoll[group] + np.arange(len(bomb)) - group  # a bomb's collisions before each piece
         # the ticks each piece is open at: start processed, end not (events_before in (start, end])
-        ka = np.searchsorted(self.events_before, start, side="right")
-        kb = np.searchsorted(self.events_before, end, side="right")
-        self._all = dict(bomb=bomb, start=start, end=end, t0=t0, p0=p0, v0=v0)  # for airborne_state
+        eb, k0 = self._eb, self._k0
+        ka = k0 + np.searchsorted(eb, start, side="right")
+        kb = k0 + np.searchsorted(eb, end, side="right")
+        self._all = dict(bomb=bomb, start=start, end=end, t0=t0, p0=p0, v0=v0, ncoll=ncoll)
         keep = ka < kb  # a piece that opens and closes between two ticks is never seen
         by_tick = np.argsort(ka[keep], kind="stable")
         self._p = {name: a[keep][by_tick] for name, a in
-                   dict(bomb=bomb, t0=t0, p0=p0, v0=v0, ncoll=ordinal, ka=ka, kb=kb).items()}
+                   dict(bomb=bomb, t0=t0, p0=p0, v0=v0, ncoll=ncoll, ka=ka, kb=kb).items()}
         # rows before each tick (pieces open at it: +1 at ka, -1 at kb), to size the chunks
-        opened = np.bincount(self._p["ka"], minlength=self.n_ticks + 1)
-        opened -= np.bincount(self._p["kb"], minlength=self.n_ticks + 1)
-        self._rows_before = np.r_[0, np.cumsum(np.cumsum(opened[:self.n_ticks]))]
+        n = len(eb)
+        opened = np.bincount(np.minimum(self._p["ka"] - k0, n), minlength=n + 1)
+        opened -= np.bincount(np.minimum(self._p["kb"] - k0, n), minlength=n + 1)
+        self._rows_before = np.r_[0, np.cumsum(np.cumsum(opened[:n]))]
+        self._open = np.zeros(0, np.int64)  # pieces open at the last chunk, by bomb
+        self._added = 0  # pieces (by first tick) taken into the open set so far
 
+    def _open_at(self, processed: int) -> dict:
+        """The pieces open once the first ``processed`` events are done (one per bomb in the air)."""
+        q = self._all
+        open_ = (q["start"] < processed) & (processed <= q["end"])
+        return {name: a[open_] for name, a in q.items()}
+
+    # -- ticks -----------------------------------------------------------------------------------------
     @property
     def done(self) -> bool:
-        return self._next_tick == self.n_ticks
+        return self.over and self._next_tick == self.n_ticks
 
     def chunks(self, max_rows: int = 1 << 16) -> Iterator[Chunk]:
         while not self.done:
             yield self.chunk(max_rows)
 
     def chunk(self, max_rows: int = 1 << 16) -> Chunk:
-        """The next ticks (as many as keep the rows near ``max_rows``, at least one) and the events
-        before each of them."""
-        k0 = self._next_tick
+        """The next ticks (as many as keep the rows near ``max_rows``, at least one, within a window)
+        and the events before each of them."""
+        self._extend()
+        k0, base = self._next_tick, self._k0
         p = self._p
         ka, kb = p["ka"], p["kb"]
         rows = self._rows_before
-        k1 = int(np.searchsorted(rows, rows[k0] + max_rows, side="right")) - 1
-        k1 = min(self.n_ticks, max(k0 + 1, k1))
+        j0 = k0 - base
+        j1 = int(np.searchsorted(rows, rows[j0] + max_rows, side="right")) - 1
+        k1 = base + min(len(self._eb), max(j0 + 1, j1))
         # the open set: still open at k0, plus those opening before k1, kept in bomb order
         add = int(np.searchsorted(ka, k1, side="left"))
         opened = np.concatenate([self._open[kb[self._open] > k0], np.arange(self._added, add)])
@@ -162,24 +288,47 @@ class ArrayReplay:
         row_tick, col = np.nonzero(mask)  # tick-major, bombs increasing within a tick
         piece = opened.take(col)
         ids = p["bomb"].take(piece)
-        dt = self.tick_local.take(row_tick + k0) - p["t0"].take(piece)
+        dt = self._tick_local.take(row_tick + j0) - p["t0"].take(piece)
         position, velocity = self.flight.advance(p["p0"].take(piece, axis=0), p["v0"].take(piece, axis=0), dt, ids)
-        offsets = rows[k0:k1 + 1] - rows[k0]
+        offsets = rows[j0:k1 - base + 1] - rows[j0]
         self._open = opened
         self._next_tick = k1
-        e0 = int(self.events_before[k0 - 1]) if k0 else 0
-        return Chunk(e0=e0, e1=int(self.events_before[k1 - 1]), tick=ticks, t=self.tick_t[k0:k1],
-                     events_before=self.events_before[k0:k1], final=ticks == self.n_ticks - 1, offsets=offsets,
+        eb = self._eb[j0:k1 - base]
+        self._cut = int(eb[-1])
+        e0 = int(self._eb[j0 - 1]) if j0 else self.w0
+        return Chunk(e0=e0, e1=int(eb[-1]), tick=ticks, t=self._tick_t[j0:k1 - base], events_before=eb,
+                     final=ticks == self.n_ticks - 1 if self.over else np.zeros(len(ticks), bool), offsets=offsets,
                      ids=ids, position=np.asarray(position, float).reshape(-1, 3),
                      velocity=np.asarray(velocity, float).reshape(-1, 3), n_collisions=p["ncoll"].take(piece))
 
+    # -- events and state, within the window -------------------------------------------------------------
+    def events(self, e0: int, e1: int) -> Events:
+        """The log's events ``[e0, e1)`` (within the window: after the last tick handed out)."""
+        a, b = e0 - self.w0, e1 - self.w0
+        if a < 0 or b > len(self.kind):
+            raise IndexError(f"events [{e0}, {e1}) are not in the window [{self.w0}, {self.n_events})")
+        return Events(self.kind[a:b], self.ref[a:b], self.t_events[a:b])
+
+    def count_until(self, t: float) -> int:
+        """How many events are at or before ``t`` (t within the window's span)."""
+        return self.w0 + int(np.searchsorted(self.t_events, t, side="right"))
+
     def airborne_state(self, t: float, processed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``SteppedRun.airborne_state(t)`` once the first ``processed`` events have been stepped."""
-        q = self._all
-        now, now_local = ((self.t_events[processed - 1], self.t_local_events[processed - 1]) if processed
-                          else (self.origin, 0.0))
+        """``SteppedRun.airborne_state(t)`` once the first ``processed`` events have been stepped
+        (``processed`` within the window)."""
+        if not self.w0 <= processed <= self.n_events:
+            raise IndexError(f"event {processed} is not in the window [{self.w0}, {self.n_events}]")
+        j = processed - 1 - self.w0
+        now, now_local = (self.t_events[j], self.t_local_events[j]) if j >= 0 else self._before
+        if processed == 0:
+            now, now_local = self.origin, 0.0
         t_local = now_local if t == now else t - self.origin
-        open_ = np.flatnonzero((q["start"] < processed) & (processed <= q["end"]))
-        ids = q["bomb"][open_]
-        p, v = self.flight.advance(q["p0"][open_], q["v0"][open_], t_local - q["t0"][open_], ids)
+        q = self._open_at(processed)
+        ids = q["bomb"]
+        p, v = self.flight.advance(q["p0"], q["v0"], t_local - q["t0"], ids)
         return ids, np.asarray(p, float).reshape(-1, 3), np.asarray(v, float).reshape(-1, 3)
+
+
+def _no_pieces() -> dict:
+    z = np.zeros(0, np.int64)
+    return dict(bomb=z, start=z, end=z, t0=np.zeros(0), p0=np.zeros((0, 3)), v0=np.zeros((0, 3)), ncoll=z)

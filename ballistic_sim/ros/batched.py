@@ -4,7 +4,8 @@ What ``EruptionStream`` produces item by item from ``Timeline`` over ``SteppedRu
 a tick's /clock, cloud and, every few ticks, markers), here for a chunk of ticks at once: the event
 messages of the chunk packed as one array per kind (``wire.collisions``, ``wire.deposits``), the clouds'
 rows of all its ticks gathered together, then cut into the same messages, byte for byte
-(tests/test_replay.py). Memory: one chunk's arrays and messages.
+(tests/test_replay.py). Memory: the replay's window of events (the run is computed in segments as the
+stream goes, ``physics.replay``), one chunk's arrays and messages.
 """
 from __future__ import annotations
 
@@ -27,8 +28,8 @@ class BatchedItems:
                  max_rows: int = 1 << 16):
         engine_config = EngineConfig.from_scene(config.scene, config.collisions)
         self.compiled = CompiledEngine(initial, engine_config, "auto")
-        self.compiled.run()
-        self.replay = ArrayReplay(self.compiled, engine_config.flight_for(initial), config.state_rate)
+        self.replay = ArrayReplay(self.compiled, engine_config.flight_for(initial), config.state_rate,
+                                  config.segment_events or None)
         self.config, self.bombs, self.markers, self.marker_every = config, bombs, markers, marker_every
         self.max_rows = max_rows
         self.origin = self.compiled.origin
@@ -44,7 +45,7 @@ class BatchedItems:
         frame between two ticks needs it)."""
         processed = self.processed
         if self.config.events != "each":
-            processed = max(processed, int(np.searchsorted(self.replay.t_events, t, side="right")))
+            processed = max(processed, self.replay.count_until(t))
         return self.replay.airborne_state(t, processed)
 
     @property
@@ -69,7 +70,7 @@ class BatchedItems:
     # -- encoding a chunk --------------------------------------------------------------------------------
     def _fill(self) -> None:
         chunk = self.replay.chunk(self.max_rows)
-        c, r = self.config, self.replay.run
+        c, rep = self.config, self.replay
         each = c.events == "each"
         events = self._event_messages(chunk.e0, chunk.e1, each)
         batches = () if each else self._batches(chunk)
@@ -91,28 +92,29 @@ class BatchedItems:
             if chunk.final[j] or k % self.marker_every == 0:
                 self._mark(before)
                 specs = self.markers.frame(chunk.ids[a:b], chunk.position[a:b], chunk.n_collisions[a:b],
-                                           r.n_collisions)
+                                           rep.n_collisions)
                 out.append((t, topics.MARKERS, wire.marker_array(t, c.frame_id, specs)))
             self._items.append((out, before))
+        self._mark(chunk.e1)  # the book takes them in order either way; the next chunk may be in a new window
 
     def _mark(self, upto: int) -> None:
         """Hand the marker book the landings and collisions of the events before ``upto``."""
-        rep, r = self.replay, self.replay.run
-        kind, ref = rep.kind[self._marked:upto], rep.ref[self._marked:upto]
+        rep = self.replay
+        kind, ref, _ = rep.events(self._marked, upto)
         landed = ref[kind == L.DEPOSIT]
         if len(landed):
-            self.markers.landed(r.landing[landed, L.L_POS:L.L_POS + 3], landed)
+            self.markers.landed(rep.landing[landed, L.L_POS:L.L_POS + 3], landed)
         hits = ref[kind == L.COLLISION]
         if len(hits):
-            pairs = r.collision_pairs[hits]
-            self.markers.collided(r.collision_rows[hits, L.R_POINT:L.R_POINT + 3], pairs[:, 0], pairs[:, 1])
+            pairs = rep.collision_pairs[hits]
+            self.markers.collided(rep.collision_rows[hits, L.R_POINT:L.R_POINT + 3], pairs[:, 0], pairs[:, 1])
         self._marked = upto
 
     def _event_messages(self, e0: int, e1: int, each: bool) -> list:
         """(t, topic, bytes) of the log's events [e0, e1), in order; without ``each`` only the bursts'
         (None in the place of the rest)."""
-        rep, c, bombs = self.replay, self.config, self.bombs
-        kind, ref, t = rep.kind[e0:e1], rep.ref[e0:e1], rep.t_events[e0:e1]
+        c, bombs = self.config, self.bombs
+        kind, ref, t = self.replay.events(e0, e1)
         out = [None] * (e1 - e0)
         if each:
             hits = np.flatnonzero(kind == L.COLLISION)
@@ -135,8 +137,8 @@ class BatchedItems:
     def _batches(self, chunk) -> list:
         """events=batched: (topic, events per tick, a message per tick) for the collisions and for the
         deposits of the chunk's ticks, each tick's batch holding the events after the tick before."""
-        rep, c = self.replay, self.config
-        kind, ref, times = (x[chunk.e0:chunk.e1] for x in (rep.kind, rep.ref, rep.t_events))
+        c = self.config
+        kind, ref, times = self.replay.events(chunk.e0, chunk.e1)
         out = []
         for code, topic in ((L.COLLISION, topics.COLLISION_BATCHES), (L.DEPOSIT, topics.DEPOSIT_BATCHES)):
             at = np.flatnonzero(kind == code)
@@ -153,12 +155,12 @@ class BatchedItems:
 
     def _collisions(self, rows: np.ndarray) -> tuple:
         """(pairs, rows, same_burst) of the run's collision rows ``rows``."""
-        r, burst = self.replay.run, self.bombs.burst
-        pairs = r.collision_pairs[rows]
-        return pairs, r.collision_rows[rows], burst.take(pairs[:, 0]) == burst.take(pairs[:, 1])
+        rep, burst = self.replay, self.bombs.burst
+        pairs = rep.collision_pairs[rows]
+        return pairs, rep.collision_rows[rows], burst.take(pairs[:, 0]) == burst.take(pairs[:, 1])
 
     def _landings(self, ids: np.ndarray) -> tuple:
         """(ids, position, velocity) of the landings of bombs ``ids``; then their collision counts."""
-        r = self.replay.run
-        land = r.landing[ids]
-        return ids, land[:, L.L_POS:L.L_POS + 3], land[:, L.L_VEL:L.L_VEL + 3], r.n_collisions.take(ids)
+        rep = self.replay
+        land = rep.landing[ids]
+        return ids, land[:, L.L_POS:L.L_POS + 3], land[:, L.L_VEL:L.L_VEL + 3], rep.n_collisions.take(ids)

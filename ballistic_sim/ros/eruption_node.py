@@ -19,6 +19,7 @@ from ballistic_sim_msgs.msg import EruptionStatus
 
 from ..config_files import DEFAULT_SCENE, resolve_scene_path
 from ..errors import UserError
+from ..physics.replay import SEGMENT_EVENTS
 from ..physics.scene import Scene, SceneError, apply_overrides, load_scene
 from . import conversions as conv
 from . import topics
@@ -51,6 +52,7 @@ class Settings:
     engine: str
     wait_for_topics: tuple[str, ...]  # the topics wait_for_subscribers counts on
     events: str = "each"
+    segment_events: int = SEGMENT_EVENTS
 
 
 PARAMETERS = {  # name: (default, type)
@@ -67,6 +69,7 @@ PARAMETERS = {  # name: (default, type)
     "engine": ("compiled", str),  # or "python", the reference engine (same messages, ~100x slower)
     "wait_for_topics": (None, list),  # unset or []: every data topic
     "events": ("each", str),  # or "batched": collisions and deposits one message per state tick (topics.py)
+    "segment_events": (SEGMENT_EVENTS, int),  # the run computed ~this many events at a time; 0: all before streaming
 }
 
 
@@ -107,6 +110,9 @@ def parse_settings(values: dict) -> Settings:
         raise ParameterError(f"parameter 'wait_for_subscribers': expected >= 0, got {values['wait_for_subscribers']}")
     if values["engine"] not in ENGINES:
         raise ParameterError(f"parameter 'engine': expected one of {', '.join(ENGINES)}, got {values['engine']!r}")
+    if values["segment_events"] < 0:
+        raise ParameterError(f"parameter 'segment_events': expected >= 0 (0: the whole eruption before the first "
+                             f"message), got {values['segment_events']}")
     if values["events"] not in topics.EVENTS:
         raise ParameterError(f"parameter 'events': expected one of {', '.join(topics.EVENTS)}, got {values['events']!r}")
     if not values["frame_id"].strip():
@@ -129,7 +135,8 @@ def parse_settings(values: dict) -> Settings:
                     publish_clock=values["publish_clock"], frame_id=values["frame_id"],
                     collisions=values["collisions"], loop=values["loop"],
                     wait_for_subscribers=values["wait_for_subscribers"], engine=values["engine"],
-                    wait_for_topics=tuple(values["wait_for_topics"] or streamed), events=values["events"])
+                    wait_for_topics=tuple(values["wait_for_topics"] or streamed), events=values["events"],
+                    segment_events=values["segment_events"])
 
 
 class EruptionNode(Node):
@@ -163,10 +170,12 @@ class EruptionNode(Node):
         self.stream = EruptionStream(StreamConfig(
             scene=s.scene, seed=seed, collisions=s.collisions, state_rate=s.state_rate,
             marker_rate=s.marker_rate, frame_id=s.frame_id, publish_clock=s.publish_clock, engine=s.engine,
-            events=s.events))
-        if self.stream.batched is not None:  # the compiled run comes first: minutes for a dense 2e5-bomb plume
-            self.get_logger().info(f"eruption computed: {len(self.stream.initial)} bombs, "
-                                   f"{self.stream.engine.replay.kind.size} events in {time.monotonic() - began:.1f} s")
+            events=s.events, segment_events=s.segment_events))
+        if self.stream.batched is not None:  # the run is computed in segments as it streams
+            replay = self.stream.engine.replay
+            what = "computed" if replay.over else "first segment computed"
+            self.get_logger().info(f"eruption of {len(self.stream.initial)} bombs: {what} ({replay.n_events} events) "
+                                   f"in {time.monotonic() - began:.1f} s")
         self.engine = self.stream.engine
         self.initial = self.stream.initial
         self.timeline = self.stream.timeline

@@ -20,7 +20,7 @@ from ..physics.engine import BurstEvent, CollisionEvent, DepositEvent, Engine, E
 from ..physics.memory import require_memory
 from ..physics.sampling import sample
 from ..physics.scene import Scene, as_run, scene_yaml
-from ..physics.replay import NotReplayable
+from ..physics.replay import SEGMENT_EVENTS, NotReplayable
 from ..physics.timeline import StateTick, Timeline
 from . import topics, wire
 from .batched import BatchedItems
@@ -43,10 +43,14 @@ class StreamConfig:
     render_threads: int = 0  # thermal frames render on this many threads (0: one per CPU); the same frames
     batched: bool = True  # compiled: replay the run as arrays (ros/batched.py); the same bytes
     events: str = "each"  # or "batched": collisions and deposits in one message per state tick (topics.EVENTS)
+    segment_events: int = SEGMENT_EVENTS  # compiled, batched: the run computed ~this many events at a time as
+    # it streams (memory: a window of events); 0: the whole run before the first message
 
     def __post_init__(self):
         if self.engine not in ENGINES:
             raise ValueError(f"engine must be one of {ENGINES}, got {self.engine!r}")
+        if not (isinstance(self.segment_events, int) and self.segment_events >= 0):
+            raise ValueError(f"segment_events must be an integer >= 0, got {self.segment_events!r}")
         topics.unused_event_topics(self.events)  # raises for an unknown setting
 
     def make_engine(self, initial):

@@ -66,6 +66,18 @@ HEAP_ROWS = 4  # initial heap slots per particle (it grows while running, see qu
 
 
 @dataclass(frozen=True)
+class Segment:
+    """The events one ``CompiledEngine.advance`` processed, in order; a collision's ``log_ref`` is its
+    row in this segment's ``collision_rows``."""
+
+    log_kind: np.ndarray
+    log_ref: np.ndarray
+    collision_rows: np.ndarray
+    collision_pairs: np.ndarray
+    done: bool  # the eruption is over
+
+
+@dataclass(frozen=True)
 class CompiledRun:
     """Flat outputs of one run (rows in processing order; times are absolute unless ``_local``)."""
 
@@ -121,8 +133,12 @@ class CompiledEngine:
         self.now = self.origin
         self.now_local = 0.0
         self.processed = self.stale = self.guarded = 0
-        self.n_collisions = np.zeros(n, dtype=np.int64)
+        self.counters: dict = {}
         self.result: CompiledRun | None = None
+        self.done = False  # every event processed (advance, run)
+        self._S: State | None = None  # the loop's state (None: not started, or to start again)
+        self._capacity = HEAP_ROWS * n + len(initial.burst_times) + 16  # queue rows (doubled on OVERFLOW)
+        self._horizon = -math.inf  # the last horizon handed out (advance)
         order = np.argsort(initial.burst, kind="stable")
         self._members = order
         self._mstart = np.concatenate(
@@ -130,27 +146,101 @@ class CompiledEngine:
 
     # -- running ---------------------------------------------------------------------------------------
     def run(self) -> CompiledRun:
-        if self.result is not None:
-            return self.result
-        capacity = HEAP_ROWS * len(self.initial) + len(self.initial.burst_times) + 16
-        while True:  # the heap has a fixed size inside the loop (see queue.py): retry with twice the room
-            status, t_storm, S = self._attempt(capacity)
-            if status == loop.OVERFLOW:
-                capacity *= 2
-            elif self._flights_failed(S.flight):  # the drag flights filled the knot pool
-                self.pool_rows *= 4
-            else:
+        """The whole eruption in one compiled call (the outputs are the engine's own buffers, no copy)."""
+        if self.result is None:
+            if self._S is not None:
+                raise RuntimeError("run() after advance(): the run is being handed out in segments")
+            segment = self.advance(math.inf)
+            self.result = CompiledRun(landing=self.landing, collision_rows=segment.collision_rows,
+                                      collision_pairs=segment.collision_pairs, n_collisions=self.n_collisions.copy(),
+                                      log_kind=segment.log_kind, log_ref=segment.log_ref, counters=self.counters)
+        return self.result
+
+    def advance(self, horizon: float) -> Segment:
+        """Process the events at or before ``horizon`` (engine clock), from where the last call stopped,
+        and return them: the same events, in the same order, as one ``run()`` (a row popped after the
+        horizon is pushed back and pops again). Only the landing records (``landing``) and the collision
+        counts (``n_collisions``, live) are kept for the whole run; a segment's log and rows are the
+        caller's. A queue or knot pool that turns out too small is redone from the start, and the events
+        up to the last horizon handed out are run again unseen (the same events, bit for bit)."""
+        if self.done:
+            raise RuntimeError("the eruption is over")
+        while True:
+            if self._S is None:  # a fresh start: catch up with what earlier segments handed out, unseen
+                self._S = self._new_state(self._capacity)
+                status, _ = self._loop(self._horizon, keep=False)
+                if self._retry(status):
+                    continue
+            status, t_storm = self._loop(horizon, keep=True)
+            if not self._retry(status):
                 break
-        self.flight = S.flight
-        cnt = S.cnt
-        n_rows, n_log = int(cnt[L.N_ROWS]), int(cnt[L.N_LOG])
-        self.processed, self.stale, self.guarded = int(cnt[L.PROCESSED]), int(cnt[L.STALE]), int(cnt[L.GUARDED])
+        S = self._S
         if status == loop.STORM:
             raise EventStormError(
                 f"more than {self.max_events} events at t = {t_storm + self.origin:.9g} s: raise limits.max_events "
                 "if this scene really needs them"
             )
-        self.n_collisions = S.I[:, L.NCOLL].copy()
+        self._horizon = horizon
+        self.done = status == loop.OK
+        self._sync(S)
+        cnt = S.cnt
+        n_rows, n_log = int(cnt[L.N_ROWS]), int(cnt[L.N_LOG])
+        if n_log:  # the clock after the segment's last event, as the reference engine leaves it
+            self.now_local, self.now = self._event_times(int(S.log_kind[n_log - 1]), int(S.log_ref[n_log - 1]),
+                                                         S.rows)
+        parts = (S.log_kind[:n_log], S.log_ref[:n_log], S.rows[:n_rows], S.pairs[:n_rows])
+        if not self.done:  # the buffers take the next segment's events: the caller gets copies
+            parts = tuple(a.copy() for a in parts)
+            cnt[L.N_ROWS] = cnt[L.N_LOG] = 0
+        return Segment(*parts, done=self.done)
+
+    def _retry(self, status: int) -> bool:
+        """After OVERFLOW (a push found the queue full) or a filled knot pool (drag), start again with
+        twice the queue or four times the pool (advance then catches up); False for any other outcome."""
+        if status == loop.OVERFLOW:
+            self._capacity *= 2
+        elif self._flights_failed(self._S.flight):
+            self.pool_rows *= 4
+        else:
+            return False
+        self._S = None
+        return True
+
+    def _loop(self, horizon: float, keep: bool) -> tuple[int, float]:
+        """Run the loop to ``horizon``: (status, t_storm). ``keep``: grow the log and the rows when they
+        fill, else (catching up) drop what they hold."""
+        S = self._S
+        S.pf[L.HORIZON] = horizon
+        cnt = S.cnt
+        run = loop.run if isinstance(S.flight, Parabola) else loop.run_air  # one cache index each
+        while True:
+            status, t_storm = run(S)
+            if status == loop.GROW:  # the heap, still over half full after the loop purged it
+                S = self._S = S._replace(**dict(zip(("h", "hk", "qsize"), grow_heap(S.h, S.hk, S.qsize))))
+            elif status == loop.ROOM and keep:
+                for name, used in (("rows", L.N_ROWS), ("pairs", L.N_ROWS), ("log_kind", L.N_LOG),
+                                   ("log_ref", L.N_LOG)):
+                    _grown(getattr(S, name), int(cnt[used]))
+            elif status == loop.ROOM or (status == loop.PAUSE and not keep):
+                cnt[L.N_ROWS] = cnt[L.N_LOG] = 0
+                if status == loop.PAUSE:
+                    return status, t_storm
+            else:
+                return status, t_storm
+
+    def _new_state(self, capacity: int) -> State:
+        """The state at the start of the eruption, with a queue of ``capacity`` rows."""
+        cells = self.broadphase == "cells" and self.config.collisions
+        return new_state(self.initial, self.config, self._compiled_flight(), capacity=capacity, origin=self.origin,
+                         cells=cells, max_events=self.max_events, theta=self.reframe_interval,
+                         cell_size=self.cell_size, cell_bounds=self.cell_bounds, theta_k=self.theta_k,
+                         adaptive=self.adaptive, adapt_k=self.adapt_k, members=self._members, mstart=self._mstart)
+
+    def _sync(self, S: State) -> None:
+        """The engine's counters and flight model as the loop left them."""
+        cnt = S.cnt
+        self.flight = S.flight
+        self.processed, self.stale, self.guarded = int(cnt[L.PROCESSED]), int(cnt[L.STALE]), int(cnt[L.GUARDED])
         self.counters = {
             "processed": self.processed, "stale": self.stale, "guarded": self.guarded,
             "crossings": int(cnt[L.CROSSINGS]), "stale_crossings": int(cnt[L.STALE_CROSSINGS]),
@@ -159,32 +249,16 @@ class CompiledEngine:
             "cell_size_last": S.pf[L.CELL_X:L.CELL_Z + 1].tolist(),  # (x, y, z) in m, adaptive cells
             "axis_crossings": cnt[L.AXIS_CROSSINGS:L.AXIS_CROSSINGS + 3].tolist(),
         }
-        self.result = CompiledRun(landing=S.land, collision_rows=S.rows[:n_rows], collision_pairs=S.pairs[:n_rows],
-                                  n_collisions=self.n_collisions, log_kind=S.log_kind[:n_log],
-                                  log_ref=S.log_ref[:n_log], counters=self.counters)
-        if n_log:  # the clock after the last event, as the reference engine leaves it
-            self.now_local, self.now = self._times(int(S.log_kind[n_log - 1]), int(S.log_ref[n_log - 1]))
-        return self.result
 
-    def _attempt(self, capacity: int) -> tuple[int, float, State]:
-        """One run from the initial state with a heap of ``capacity`` rows: (loop status, t_storm, final state)."""
-        cells = self.broadphase == "cells" and self.config.collisions
-        S = new_state(self.initial, self.config, self._compiled_flight(), capacity=capacity, origin=self.origin,
-                      cells=cells, max_events=self.max_events, theta=self.reframe_interval, cell_size=self.cell_size,
-                      cell_bounds=self.cell_bounds, theta_k=self.theta_k, adaptive=self.adaptive, adapt_k=self.adapt_k,
-                      members=self._members, mstart=self._mstart)
-        cnt = S.cnt
-        run = loop.run if isinstance(S.flight, Parabola) else loop.run_air  # one cache index each
-        while True:
-            status, t_storm = run(S)
-            if status == loop.GROW:  # the heap, still over half full after the loop purged it
-                S = S._replace(**dict(zip(("h", "hk", "qsize"), grow_heap(S.h, S.hk, S.qsize))))
-            elif status == loop.ROOM:
-                for name, used in (("rows", L.N_ROWS), ("pairs", L.N_ROWS), ("log_kind", L.N_LOG),
-                                   ("log_ref", L.N_LOG)):
-                    _grown(getattr(S, name), int(cnt[used]))
-            else:
-                return status, t_storm, S
+    @property
+    def landing(self) -> np.ndarray:
+        """(N, LAND_COLUMNS): each bomb's deposition (NaN while it flies)."""
+        return self._S.land
+
+    @property
+    def n_collisions(self) -> np.ndarray:
+        """(N,) int64: each bomb's collisions so far (a view, live while the run goes on)."""
+        return self._S.I[:, L.NCOLL] if self._S is not None else np.zeros(len(self.initial), np.int64)
 
     def _compiled_flight(self):
         """The flight model the loop is compiled for: the parabola itself, or fresh drag flights (the
@@ -219,14 +293,17 @@ class CompiledEngine:
 
     # -- replay ------------------------------------------------------------------------------------------
     def _times(self, kind: int, ref: int) -> tuple[float, float]:
-        """(engine clock, absolute time) of a logged event."""
-        r = self.result
+        """(engine clock, absolute time) of a logged event of ``run()``."""
+        return self._event_times(kind, ref, self.result.collision_rows)
+
+    def _event_times(self, kind: int, ref: int, rows: np.ndarray) -> tuple[float, float]:
+        """(engine clock, absolute time) of an event whose collision rows are ``rows``."""
         if kind == L.BURST:
             local = float(self.initial.burst_times[ref]) - self.origin
             return local, local + self.origin
         if kind == L.DEPOSIT:
-            return float(r.landing[ref, L.L_T_LOCAL]), float(r.landing[ref, L.L_T])
-        return float(r.collision_rows[ref, L.R_T_LOCAL]), float(r.collision_rows[ref, L.R_T])
+            return float(self.landing[ref, L.L_T_LOCAL]), float(self.landing[ref, L.L_T])
+        return float(rows[ref, L.R_T_LOCAL]), float(rows[ref, L.R_T])
 
     def events(self) -> Iterator[Event]:
         """Every processed event in order, as the reference engine yields them; ``now_local`` and

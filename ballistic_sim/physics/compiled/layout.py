@@ -22,10 +22,12 @@ VER, STATUS, PARTNER, CVER, CX, CY, CZ, NXT, PRV, SLOT, AIRPOS, DONE, NCOLL = ra
 I_COLUMNS = 13
 # float parameters (pf): restitution, collapse guard, clock origin, frame rebuild interval, frame
 # reference time, cell sizes, adaptive cells (cells.adapt_cells): bounds of the cell size and
-# THETA / sqrt(cell size) (0: THETA fixed). Gravity and the ground are the flight model's and the
-# ground's own (state.State.flight, .ground).
-RESTITUTION, ELASTIC_BELOW, ORIGIN, THETA, FRAME_T, CELL_X, CELL_Y, CELL_Z, CELL_MIN, CELL_MAX, THETA_K, ADAPT_K = range(12)
-PF_SIZE = 12
+# THETA / sqrt(cell size) (0: THETA fixed); HORIZON: the loop pauses before an event after it (engine
+# clock; inf: run to the end). Gravity and the ground are the flight model's and the ground's own
+# (state.State.flight, .ground).
+(RESTITUTION, ELASTIC_BELOW, ORIGIN, THETA, FRAME_T, CELL_X, CELL_Y, CELL_Z, CELL_MIN, CELL_MAX, THETA_K, ADAPT_K,
+ HORIZON) = range(13)
+PF_SIZE = 13
 # integer parameters (pi): ADAPT: resize the cells at each rebuild
 COLLISIONS_ON, CELLS, MAX_EVENTS, MASK, ADAPT = range(5)
 PI_SIZE = 5

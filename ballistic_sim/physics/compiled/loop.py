@@ -30,11 +30,11 @@ from .cells import too_coarse
 from .handlers import on_burst, on_collision, on_crossing, on_deposit, resolve
 from .kernels import FLAT, INLINE
 from .layout import (ADAPT, AIRBORNE, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, DEPOSIT,
-                     DUPLICATES, FRAME_T, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, PROCESSED, PURGED, STALE, STALE_CROSSINGS,
+                     DUPLICATES, FRAME_T, HORIZON, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, PROCESSED, PURGED, STALE, STALE_CROSSINGS,
                      STATUS, THETA, VER)
 from .queue import COUNT, FREE, HEADER, OVER, gather, pop, push, spread
 
-OK, STORM, OVERFLOW, ROOM, GROW = 0, 1, 2, 3, 4
+OK, STORM, OVERFLOW, ROOM, GROW, PAUSE = 0, 1, 2, 3, 4, 5
 outdated_compiled = njit(**INLINE)(outdated)
 
 
@@ -73,9 +73,10 @@ def purge(S):
 @njit(**FLAT)
 def run(S):
     """Process events until the queue is empty. Returns ``(status, t_storm)``; ROOM: the log or the
-    collision rows are full, GROW: the heap is still over half full after a purge at 3/4 (nothing of the
-    next event done yet either way): the caller enlarges them and calls again, the loop resumes where it
-    stopped (its whole state is in the bundle).
+    collision rows are full, GROW: the heap is still over half full after a purge at 3/4, PAUSE: the next
+    row is after ``pf[HORIZON]`` (nothing of the next event done yet in each case): the caller enlarges
+    them, or takes the outputs so far, and calls again; the loop resumes where it stopped (its whole
+    state is in the bundle; a row popped and pushed back pops again, the queue's order being total).
 
     ``S.rows``/``S.pairs``: collision rows (layout's R_ columns; i < j); the log holds every processed
     event in order: its kind and burst index / particle id / collision row; their fill counts are
@@ -94,6 +95,9 @@ def run(S):
         if cnt[N_LOG] == S.log_kind.shape[0] or cnt[N_ROWS] == S.rows.shape[0]:
             return ROOM, 0.0
         t, kind, a, b, va, vb, t_ref, tau = pop(S.h, S.hk, qsize)
+        if t > pf[HORIZON]:
+            push(S.h, S.hk, qsize, t, kind, a, b, va, vb, t_ref, tau)
+            return PAUSE, 0.0
         if stale(I, kind, a, b, va, vb):
             cnt[STALE_CROSSINGS if kind == CROSSING else STALE] += 1
             continue

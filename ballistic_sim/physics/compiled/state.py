@@ -74,6 +74,7 @@ def new_state(initial, config, flight, *, capacity: int, origin: float, cells: b
     pf[[L.RESTITUTION, L.ELASTIC_BELOW, L.ORIGIN, L.THETA]] = (config.restitution, config.elastic_below, origin, theta)
     pf[L.CELL_X:L.CELL_Z + 1] = cell_size
     pf[[L.CELL_MIN, L.CELL_MAX, L.THETA_K, L.ADAPT_K]] = (*cell_bounds, theta_k, adapt_k)
+    pf[L.HORIZON] = np.inf
     pi = np.zeros(L.PI_SIZE, dtype=np.int64)
     pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK, L.ADAPT]] = (
         int(config.collisions), int(cells), max_events, buckets - 1, int(adaptive))
