@@ -21,10 +21,15 @@ still open where it starts are carried into it (at most one a bomb: O(bombs airb
 reaches a tick a little past its horizon's, so that every event at or before the tick is in; a tick is
 handed out once an event after it is known or the run is over (only then can it be the closing tick).
 Segments aim at ``segment_events`` events (their length in ticks adapts); ``None`` runs the whole
-eruption as one (the outputs then are the engine's own buffers, no copy).
+eruption as one (the outputs then are the engine's own buffers, no copy). The next segment is computed
+on a thread while the window's ticks are handed out (the compiled loop releases the GIL), so a stream
+costs about the larger of the physics and the encoding, not their sum; the replay reads the engine only
+between segments (its own copies of the depositions serve the messages).
 """
 from __future__ import annotations
 
+import weakref
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Iterator, NamedTuple
 
 import numpy as np
@@ -92,30 +97,29 @@ class ArrayReplay:
         self.collision_rows, self.collision_pairs = np.zeros((0, L.ROW_COLUMNS)), np.zeros((0, 2), np.int64)
         self._before = (self.origin, 0.0)
         self._all = _no_pieces()  # every piece open in the window (airborne_state, carrying)
+        n = len(engine.initial)
+        self.landing = np.full((n, L.LAND_COLUMNS), np.nan)  # the depositions so far (layout's L_ columns)
+        self.landed_collisions = np.zeros(n, np.int64)  # a landed bomb's collisions (its final count)
+        self._pending: tuple[Future, int] | None = None  # the next segment, computing, and the tick it reaches
+        self._pool = None
+        if segment_events is not None and engine.result is None:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="segments")
+            weakref.finalize(self, self._pool.shutdown, wait=False, cancel_futures=True)
         self._extend()
         if self.over and self.n_events == 0:
             raise NotReplayable("no events")
 
     # -- segments --------------------------------------------------------------------------------------
-    @property
-    def landing(self) -> np.ndarray:
-        """(N, LAND_COLUMNS): the depositions so far (layout's L_ columns; final once a bomb landed)."""
-        return self.engine.landing
-
-    @property
-    def n_collisions(self) -> np.ndarray:
-        """(N,) each bomb's collisions in the segments so far (final for a bomb that landed)."""
-        return self.engine.n_collisions
-
     def _extend(self) -> None:
-        """Compute segments until the window holds a tick to hand out (or the run is over)."""
-        while True:
-            if self._next_tick < self.n_ticks or self.over:
-                return
+        """Take segments until the window holds a tick to hand out (or the run is over); then start
+        computing the next one."""
+        while not (self._next_tick < self.n_ticks or self.over):
             segment, reach = self._segment()
             self._window(segment)
             self._ticks(reach)
             self._pieces()
+        if self._pool is not None and self._pending is None and not self.over:
+            self._ask()
 
     def _segment(self):
         """The engine's next segment, and the last tick it makes known (None: all, the run being over)."""
@@ -125,19 +129,29 @@ class ArrayReplay:
             return Segment(r.log_kind, r.log_ref, r.collision_rows, r.collision_pairs, done=True), None
         if self.segment_events is None:
             return engine.advance(np.inf), None
-        reach = self.n_ticks + self._span - 1
-        horizon = reach / self.rate
-        segment = engine.advance(horizon + _MARGIN * (1.0 + abs(self.origin) + horizon))
+        if self._pending is None:
+            self._ask()
+        (future, reach), self._pending = self._pending, None
+        segment = future.result()
         n = len(segment.log_kind)
         self._span = int(min(4 * self._span, max(1, self._span * self.segment_events // n))) if n else 4 * self._span
         return segment, reach
 
+    def _ask(self) -> None:
+        """Start computing the segment that reaches ``_span`` ticks past the known ones."""
+        reach = self.n_ticks + self._span - 1
+        horizon = reach / self.rate
+        self._pending = self._pool.submit(self.engine.advance, horizon + _MARGIN * (1.0 + abs(self.origin) + horizon)), reach
+
     def _window(self, segment) -> None:
         """The window: the events after the last tick handed out, then the segment's."""
         kind, ref = segment.log_kind.astype(np.int64), segment.log_ref.astype(np.int64)
-        initial, origin, landing = self.engine.initial, self.origin, self.engine.landing
+        initial, origin, landing = self.engine.initial, self.origin, self.landing
         t_local, t = np.empty(len(kind)), np.empty(len(kind))
         b, d, c = kind == L.BURST, kind == L.DEPOSIT, kind == L.COLLISION
+        landed = ref[d]  # copied while the engine waits: the next segment may start it again (engine.advance)
+        landing[landed] = self.engine.landing[landed]
+        self.landed_collisions[landed] = self.engine.n_collisions[landed]
         t_local[b] = np.asarray(initial.burst_times, float)[ref[b]] - origin
         t[b] = t_local[b] + origin
         t_local[d], t[d] = landing[ref[d], L.L_T_LOCAL], landing[ref[d], L.L_T]

@@ -92,7 +92,7 @@ class BatchedItems:
             if chunk.final[j] or k % self.marker_every == 0:
                 self._mark(before)
                 specs = self.markers.frame(chunk.ids[a:b], chunk.position[a:b], chunk.n_collisions[a:b],
-                                           rep.n_collisions)
+                                           rep.landed_collisions)
                 out.append((t, topics.MARKERS, wire.marker_array(t, c.frame_id, specs)))
             self._items.append((out, before))
         self._mark(chunk.e1)  # the book takes them in order either way; the next chunk may be in a new window
@@ -163,4 +163,4 @@ class BatchedItems:
         """(ids, position, velocity) of the landings of bombs ``ids``; then their collision counts."""
         rep = self.replay
         land = rep.landing[ids]
-        return ids, land[:, L.L_POS:L.L_POS + 3], land[:, L.L_VEL:L.L_VEL + 3], rep.n_collisions.take(ids)
+        return ids, land[:, L.L_POS:L.L_POS + 3], land[:, L.L_VEL:L.L_VEL + 3], rep.landed_collisions.take(ids)

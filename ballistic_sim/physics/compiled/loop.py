@@ -70,7 +70,7 @@ def purge(S):
     cnt[PURGED] += n - m
 
 
-@njit(**FLAT)
+@njit(**FLAT, nogil=True)  # the stream computes the next segment on a thread (physics/replay.py)
 def run(S):
     """Process events until the queue is empty. Returns ``(status, t_storm)``; ROOM: the log or the
     collision rows are full, GROW: the heap is still over half full after a purge at 3/4, PAUSE: the next
@@ -149,7 +149,7 @@ def _twin(dispatcher, name: str):
     twin = types.FunctionType(f.__code__, f.__globals__, name, f.__defaults__, f.__closure__)
     twin.__qualname__ = twin.__name__ = name
     twin.__doc__ = f.__doc__
-    return njit(**FLAT)(twin)  # as run
+    return njit(**FLAT, nogil=True)(twin)  # as run
 
 
 run_air = _twin(run, "run_air")  # ``run`` for the drag flights (compiled/drag.py)
