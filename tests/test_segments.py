@@ -122,3 +122,16 @@ def test_the_watchdog_stops_a_segment():
     with pytest.raises(EventStormError, match="max_events"):
         for h in np.arange(1, 100) * 0.1:
             engine.advance(h)
+
+
+def test_a_storm_in_a_later_segment_reaches_the_stream():
+    """The stream computes segments on a thread as it goes: an error there (the watchdog) is raised
+    where the stream needs the segment, not lost."""
+    from ballistic_sim.ros.stream import EruptionStream, StreamConfig
+
+    scene = apply_overrides(SHORT, ["limits.max_events=300"])
+    stream = EruptionStream(StreamConfig(scene=scene, seed=scene.seed, segment_events=20))
+    with pytest.raises(EventStormError, match="max_events"):
+        for _ in stream.messages():
+            pass
+    assert stream.counts["bursts"] > 0, "it streamed before the storm"

@@ -34,7 +34,8 @@ anchors 88 B (all pairs only), the event queue ~105 B a slot (64 B row, 16 B key
 least 4 slots per bomb (deposit, crossing, pending contacts, outdated rows not yet popped); when it is
 3/4 full, the outdated rows are purged (loop.purge) and it doubles only if still over half full. The
 event log is 9 B an event (~3 a bomb). Each collision adds a 248-byte row
-(29 floats, 2 ids), in buffers grown in place by a quarter (no copy: realloc remaps pages). Drag adds
+(29 floats, 2 ids), in buffers grown in place by a quarter (no copy: realloc remaps pages); run in
+segments (``advance``, what the stream does), the log and rows hold one segment's events. Drag adds
 ~0.2 kB per bomb (anchor, line, memo, bounds) and the knot pool, 120 B a knot flown (13 floats and two
 bounds), 16 knots a bomb at first (Table 2 flies ~12).
 """
