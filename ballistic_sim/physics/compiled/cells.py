@@ -36,6 +36,7 @@ from .layout import (ADAPT_K, AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y
                      EMPTY, FRAME_T, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, N_AIR, NXT, PAIR_TESTS, PRV, RELINE,
                      SLOT, T0, THETA, THETA_K, TLAND)
 from .models import frame_line, line_ends
+from .prefetch import prefetch, prefetch_row
 from .queue import push
 from .state import anchor
 
@@ -163,10 +164,40 @@ def rebook_all(S, now):
         schedule_reline(S, i)
 
 
+# Chain levels whose rows are prefetched before a gather walks its cells' chains (issue 18: at 2e5 each
+# link is a cache miss, and the walk of one chain is a chain of dependent misses; prefetching level by
+# level, across all the block's cells at once, makes each level's misses independent of each other).
+CHAIN_PREFETCH = 2
+
+
+@njit(**INLINE)
+def _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask):
+    """Start the misses of a gather's walk early: the bucket heads of every cell of the block, then, one
+    level at a time, the I rows of the first CHAIN_PREFETCH links of every chain (each pass re-walks
+    the levels the previous passes brought in). Reads nothing it writes; the walk itself is unchanged."""
+    for x in range(lo0, hi0 + 1):
+        for y in range(lo1, hi1 + 1):
+            for z in range(lo2, hi2 + 1):
+                prefetch(head, bucket(x, y, z, mask))
+    for level in range(CHAIN_PREFETCH):
+        for x in range(lo0, hi0 + 1):
+            for y in range(lo1, hi1 + 1):
+                for z in range(lo2, hi2 + 1):
+                    p = head[bucket(x, y, z, mask)]
+                    for _ in range(level):
+                        if p == EMPTY:
+                            break
+                        p = I[p, NXT]
+                    if p != EMPTY:
+                        prefetch_row(I, p, CX)  # CX..NXT and DONE: the columns the walk reads
+                        prefetch_row(I, p, DONE)
+
+
 @njit(**FLAT)
 def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mask):
     """Particles booked in the block of cells [lo, hi] (inclusive), other than c and not DONE;
     ``newer_only``: only larger ids than c (each pair once when every particle gathers)."""
+    _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask)
     n = 0
     for x in range(lo0, hi0 + 1):
         for y in range(lo1, hi1 + 1):

@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit
 
 from .kernels import FLAT, INLINE
+from .prefetch import prefetch_row
 
 WIDTH = 8
 # header of ``size``: rows queued, overflow flag, free slots, near heap keys, the first far cell, k (cells
@@ -412,4 +413,7 @@ def pop(h, hk, size):
     size[NEAR] = n
     if n > 0:
         _sift_down(h, hk, n)
+        s1 = np.int64(hk[0, 1])  # the next pop's row (64 B, on one or two lines): in flight meanwhile
+        prefetch_row(h, s1, 0)
+        prefetch_row(h, s1, WIDTH - 1)
     return top
