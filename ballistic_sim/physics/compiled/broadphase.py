@@ -16,7 +16,7 @@ import math
 
 from numba import njit
 
-from .cells import adapt_cells, gather_block, mark_counts, rebook_all
+from .cells import adapt_cells, gather_block, layer, mark_counts, rebook_all
 from .kernels import FLAT, HOT, INLINE
 from .layout import (ADAPT, AIRPOS, CELLS, COLLISION, COLLISIONS_ON, CX, DONE, F_FIELDS, HIT_T, MASK, N_AIR,
                      PAIR_TESTS, PARTNER, RAD, REBUILDS, T0, TLAND, VER)
@@ -178,14 +178,7 @@ def test_changed(S, c, now, newer_only):
 @njit(**HOT)
 def test_new_layer(S, c, axis, direction, now):
     """After c crossed into a new cell along ``axis``: the 9 cells that just became adjacent."""
-    x, y, z = S.I[c, CX], S.I[c, CX + 1], S.I[c, CX + 2]
-    lo0, hi0, lo1, hi1, lo2, hi2 = x - 1, x + 1, y - 1, y + 1, z - 1, z + 1
-    if axis == 0:
-        lo0 = hi0 = x + direction
-    elif axis == 1:
-        lo1 = hi1 = y + direction
-    else:
-        lo2 = hi2 = z + direction
+    lo0, hi0, lo1, hi1, lo2, hi2 = layer(S.I[c, CX], S.I[c, CX + 1], S.I[c, CX + 2], axis, direction)
     n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, S.I, S.head, S.cand, S.pi[MASK])
     test_candidates(S, c, n, now)
 

@@ -138,10 +138,68 @@ def grid_leave(S, i):
     S.I[i, CVER] += 1  # outdates i's pending crossing
 
 
+# Chain levels whose rows are prefetched before a gather walks its cells' chains (issue 18: at 2e5 each
+# link is a cache miss, and the walk of one chain is a chain of dependent misses; prefetching level by
+# level, across all the block's cells at once, makes each level's misses independent of each other).
+CHAIN_PREFETCH = 2
+
+
+@njit(**INLINE)
+def prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, head, mask):
+    """The bucket heads of every cell of a block (independent loads: all in flight at once)."""
+    for x in range(lo0, hi0 + 1):
+        for y in range(lo1, hi1 + 1):
+            for z in range(lo2, hi2 + 1):
+                prefetch(head, bucket(x, y, z, mask))
+
+
+@njit(**INLINE)
+def _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask):
+    """Start the misses of a gather's walk early: the bucket heads of every cell of the block, then, one
+    level at a time, the I rows of the first CHAIN_PREFETCH links of every chain (each pass re-walks
+    the levels the previous passes brought in). Reads nothing it writes; the walk itself is unchanged."""
+    prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, head, mask)
+    for level in range(CHAIN_PREFETCH):
+        for x in range(lo0, hi0 + 1):
+            for y in range(lo1, hi1 + 1):
+                for z in range(lo2, hi2 + 1):
+                    p = head[bucket(x, y, z, mask)]
+                    for _ in range(level):
+                        if p == EMPTY:
+                            break
+                        p = I[p, NXT]
+                    if p != EMPTY:
+                        prefetch_row(I, p, CX)  # CX..NXT and DONE: the columns the walk reads
+                        prefetch_row(I, p, DONE)
+
+
+@njit(**INLINE)
+def layer(x, y, z, axis, direction):
+    """The block of the 9 cells that become adjacent when a bomb enters cell (x, y, z) moving one cell
+    along ``axis`` in ``direction``: its far face's layer of the 27."""
+    lo0, hi0, lo1, hi1, lo2, hi2 = x - 1, x + 1, y - 1, y + 1, z - 1, z + 1
+    if axis == 0:
+        lo0 = hi0 = x + direction
+    elif axis == 1:
+        lo1 = hi1 = y + direction
+    else:
+        lo2 = hi2 = z + direction
+    return lo0, hi0, lo1, hi1, lo2, hi2
+
+
 @njit(**FLAT)
 def cross(S, i, axis, direction):
     """Move i's booking one cell along ``axis`` (its crossing event)."""
     S.cnt[AXIS_CROSSINGS + axis] += 1
+    x, y, z = S.I[i, CX], S.I[i, CX + 1], S.I[i, CX + 2]
+    if axis == 0:
+        x += direction
+    elif axis == 1:
+        y += direction
+    else:
+        z += direction
+    lo0, hi0, lo1, hi1, lo2, hi2 = layer(x, y, z, axis, direction)  # the new layer's heads come in
+    prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, S.head, S.pi[MASK])  # while unlink and link miss
     unlink(i, S.I, S.head)
     S.I[i, CX + axis] += direction
     link(i, S.I, S.head, S.pi[MASK])
@@ -162,35 +220,6 @@ def rebook_all(S, now):
         I[i, CVER] += 1
         schedule_crossing(S, i, now)
         schedule_reline(S, i)
-
-
-# Chain levels whose rows are prefetched before a gather walks its cells' chains (issue 18: at 2e5 each
-# link is a cache miss, and the walk of one chain is a chain of dependent misses; prefetching level by
-# level, across all the block's cells at once, makes each level's misses independent of each other).
-CHAIN_PREFETCH = 2
-
-
-@njit(**INLINE)
-def _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask):
-    """Start the misses of a gather's walk early: the bucket heads of every cell of the block, then, one
-    level at a time, the I rows of the first CHAIN_PREFETCH links of every chain (each pass re-walks
-    the levels the previous passes brought in). Reads nothing it writes; the walk itself is unchanged."""
-    for x in range(lo0, hi0 + 1):
-        for y in range(lo1, hi1 + 1):
-            for z in range(lo2, hi2 + 1):
-                prefetch(head, bucket(x, y, z, mask))
-    for level in range(CHAIN_PREFETCH):
-        for x in range(lo0, hi0 + 1):
-            for y in range(lo1, hi1 + 1):
-                for z in range(lo2, hi2 + 1):
-                    p = head[bucket(x, y, z, mask)]
-                    for _ in range(level):
-                        if p == EMPTY:
-                            break
-                        p = I[p, NXT]
-                    if p != EMPTY:
-                        prefetch_row(I, p, CX)  # CX..NXT and DONE: the columns the walk reads
-                        prefetch_row(I, p, DONE)
 
 
 @njit(**FLAT)
