@@ -17,7 +17,7 @@ import math
 from numba import njit
 
 from .cells import adapt_cells, gather_block, layer, mark_counts, rebook_all
-from .kernels import FLAT, HOT, INLINE
+from .kernels import FLAT, HOT
 from .layout import (ADAPT, AIRPOS, CELLS, COLLISION, COLLISIONS_ON, CX, DONE, F_FIELDS, HIT_T, MASK, N_AIR,
                      PAIR_TESTS, PARTNER, RAD, REBUILDS, T0, TLAND, VER)
 from .models import advance, contact_possible, contact_time
@@ -67,7 +67,7 @@ def air_sync(S, i):
 PIPELINE = 6  # candidates whose rows are in flight ahead of the one being tested (issue 18)
 
 
-@njit(**INLINE)
+@njit(**HOT)
 def prefetch_candidate(F, I, p):
     """The lines a pair test reads of candidate p: its F row (80 B: its first and last field, so both
     lines when it straddles two) and its PARTNER and VER (the gather read its cell columns already)."""
