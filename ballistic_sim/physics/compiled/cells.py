@@ -141,7 +141,10 @@ def grid_leave(S, i):
 # Chain levels whose rows are prefetched before a gather walks its cells' chains (issue 18: at 2e5 each
 # link is a cache miss, and the walk of one chain is a chain of dependent misses; prefetching level by
 # level, across all the block's cells at once, makes each level's misses independent of each other).
+# Only for tables of CHAIN_FROM buckets or more (over ~1e5 bombs: rows beyond the L3): below, the rows
+# are cached and the re-walks only cost (measured: 2e3 and dense 2e4 faster without them, 2e5 5 % slower).
 CHAIN_PREFETCH = 2
+CHAIN_FROM = 1 << 18
 
 
 @njit(**INLINE)
@@ -226,7 +229,8 @@ def rebook_all(S, now):
 def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mask):
     """Particles booked in the block of cells [lo, hi] (inclusive), other than c and not DONE;
     ``newer_only``: only larger ids than c (each pair once when every particle gathers)."""
-    _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask)
+    if mask >= CHAIN_FROM - 1:
+        _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask)
     n = 0
     for x in range(lo0, hi0 + 1):
         for y in range(lo1, hi1 + 1):
