@@ -36,6 +36,7 @@ from .layout import (ADAPT_K, AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y
                      EMPTY, FRAME_T, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, N_AIR, NXT, PAIR_TESTS, PRV, RELINE,
                      SLOT, T0, THETA, THETA_K, TLAND)
 from .models import frame_line, line_ends
+from .prefetch import prefetch, prefetch_row
 from .queue import push
 from .state import anchor
 
@@ -137,10 +138,71 @@ def grid_leave(S, i):
     S.I[i, CVER] += 1  # outdates i's pending crossing
 
 
+# Chain levels whose rows are prefetched before a gather walks its cells' chains (issue 18: at 2e5 each
+# link is a cache miss, and the walk of one chain is a chain of dependent misses; prefetching level by
+# level, across all the block's cells at once, makes each level's misses independent of each other).
+# Only for tables of CHAIN_FROM buckets or more (over ~1e5 bombs: rows beyond the L3): below, the rows
+# are cached and the re-walks only cost (measured: 2e3 and dense 2e4 faster without them, 2e5 5 % slower).
+CHAIN_PREFETCH = 2
+CHAIN_FROM = 1 << 18
+
+
+@njit(**INLINE)
+def prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, head, mask):
+    """The bucket heads of every cell of a block (independent loads: all in flight at once)."""
+    for x in range(lo0, hi0 + 1):
+        for y in range(lo1, hi1 + 1):
+            for z in range(lo2, hi2 + 1):
+                prefetch(head, bucket(x, y, z, mask))
+
+
+@njit(**INLINE)
+def _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask):
+    """Start the misses of a gather's walk early: the bucket heads of every cell of the block, then, one
+    level at a time, the I rows of the first CHAIN_PREFETCH links of every chain (each pass re-walks
+    the levels the previous passes brought in). Reads nothing it writes; the walk itself is unchanged."""
+    prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, head, mask)
+    for level in range(CHAIN_PREFETCH):
+        for x in range(lo0, hi0 + 1):
+            for y in range(lo1, hi1 + 1):
+                for z in range(lo2, hi2 + 1):
+                    p = head[bucket(x, y, z, mask)]
+                    for _ in range(level):
+                        if p == EMPTY:
+                            break
+                        p = I[p, NXT]
+                    if p != EMPTY:
+                        prefetch_row(I, p, CX)  # CX..NXT and DONE: the columns the walk reads
+                        prefetch_row(I, p, DONE)
+
+
+@njit(**INLINE)
+def layer(x, y, z, axis, direction):
+    """The block of the 9 cells that become adjacent when a bomb enters cell (x, y, z) moving one cell
+    along ``axis`` in ``direction``: its far face's layer of the 27."""
+    lo0, hi0, lo1, hi1, lo2, hi2 = x - 1, x + 1, y - 1, y + 1, z - 1, z + 1
+    if axis == 0:
+        lo0 = hi0 = x + direction
+    elif axis == 1:
+        lo1 = hi1 = y + direction
+    else:
+        lo2 = hi2 = z + direction
+    return lo0, hi0, lo1, hi1, lo2, hi2
+
+
 @njit(**FLAT)
 def cross(S, i, axis, direction):
     """Move i's booking one cell along ``axis`` (its crossing event)."""
     S.cnt[AXIS_CROSSINGS + axis] += 1
+    x, y, z = S.I[i, CX], S.I[i, CX + 1], S.I[i, CX + 2]
+    if axis == 0:
+        x += direction
+    elif axis == 1:
+        y += direction
+    else:
+        z += direction
+    lo0, hi0, lo1, hi1, lo2, hi2 = layer(x, y, z, axis, direction)  # the new layer's heads come in
+    prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, S.head, S.pi[MASK])  # while unlink and link miss
     unlink(i, S.I, S.head)
     S.I[i, CX + axis] += direction
     link(i, S.I, S.head, S.pi[MASK])
@@ -167,6 +229,8 @@ def rebook_all(S, now):
 def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mask):
     """Particles booked in the block of cells [lo, hi] (inclusive), other than c and not DONE;
     ``newer_only``: only larger ids than c (each pair once when every particle gathers)."""
+    if mask >= CHAIN_FROM - 1:
+        _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask)
     n = 0
     for x in range(lo0, hi0 + 1):
         for y in range(lo1, hi1 + 1):
