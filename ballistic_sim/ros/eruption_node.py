@@ -228,6 +228,7 @@ class EruptionNode(Node):
             if self.settings.wait_for_subscribers and wall_now - self._ready_since < MATCH_GRACE_S:
                 return
             self._wall_start, self._cpu_start = wall_now, time.process_time()
+            self._paused_wall = 0.0  # a pause before the start does not hold the sim clock back
         target = self._sim_target(wall_now)
         deadline = wall_now + CALLBACK_BUDGET_S
         while time.monotonic() < deadline and (target == float("inf") or self.stream.peek_time() <= target):
