@@ -185,8 +185,10 @@ class ArrayReplay:
         """The window's ticks (``Timeline.next``'s rule): the grid ticks up to ``reach`` that an event
         is known to follow, or, the run being over, every one up to the closing tick at the last event."""
         k0, origin, t = self._next_tick, self.origin, self.t_events
+        # each event's clock, after that of event w0 - 1 (index: events before a tick - w0)
+        clock_t, clock_local = np.r_[self._before[0], t], np.r_[self._before[1], self.t_local_events]
         if self.over:
-            now = t[-1] if len(t) else self._before[0]
+            now = clock_t[-1]
             n = max(2, int(np.ceil((now - origin) * self.rate)) + 2 - k0)
             while True:  # enough grid ticks to pass the last event
                 grid = origin + np.arange(k0, k0 + n) / self.rate
@@ -201,15 +203,11 @@ class ArrayReplay:
         else:
             count = int(np.searchsorted(before, self.n_events, side="left"))  # ticks an event follows
         tick_t, before = grid[:count].copy(), before[:count]
-        last = before - 1 - self.w0  # the last event before each tick: the clock it leaves
-        prior = last < 0  # event w0 - 1, before the window
-        last_t = np.where(prior, self._before[0], t[np.maximum(last, 0)] if len(t) else self._before[0])
-        last_local = np.where(prior, self._before[1],
-                              self.t_local_events[np.maximum(last, 0)] if len(t) else self._before[1])
-        on_event = tick_t == last_t
-        tick_local = np.where(on_event, last_local, tick_t - origin)
+        last = before - self.w0  # the last event before each tick: the clock it leaves
+        on_event = tick_t == clock_t[last]
+        tick_local = np.where(on_event, clock_local[last], tick_t - origin)
         if self.over:  # the closing tick, at the last event
-            tick_t[-1], tick_local[-1] = (t[-1], self.t_local_events[-1]) if len(t) else self._before
+            tick_t[-1], tick_local[-1] = clock_t[-1], clock_local[-1]
         self._k0, self._tick_t, self._tick_local, self._eb = k0, tick_t, tick_local, before
         self.n_ticks = k0 + count
 
@@ -333,9 +331,7 @@ class ArrayReplay:
         if not self.w0 <= processed <= self.n_events:
             raise IndexError(f"event {processed} is not in the window [{self.w0}, {self.n_events}]")
         j = processed - 1 - self.w0
-        now, now_local = (self.t_events[j], self.t_local_events[j]) if j >= 0 else self._before
-        if processed == 0:
-            now, now_local = self.origin, 0.0
+        now, now_local = (self.t_events[j], self.t_local_events[j]) if j >= 0 else self._before  # (origin, 0) at 0
         t_local = now_local if t == now else t - self.origin
         q = self._open_at(processed)
         ids = q["bomb"]
