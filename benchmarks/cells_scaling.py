@@ -13,6 +13,7 @@ overstates buffers grown that way).
     .venv/bin/python benchmarks/cells_scaling.py --baseline HEAD~3 --scene 20x100 --scene 2000x10
     .venv/bin/python benchmarks/cells_scaling.py --baseline none --scene 2000x100 --repeat 1   # current only
     .venv/bin/python benchmarks/cells_scaling.py --baseline main --mode none --scene 20x100 --repeat 9 --inner 20
+    /usr/bin/time -v .venv/bin/python benchmarks/cells_scaling.py --worker 2000x1000 --segment 1   # 2e6, in segments
 
 A scene ``PxB`` is Table 2 with P bombs per burst and B bursts (``2000x100`` is the 2e5 scene of
 benchmarks/speed.py). ``--mode cells|none`` picks the broad phase.
@@ -31,7 +32,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def worker(per_burst: int, bursts: int, mode: str, inner: int = 1) -> dict:
+def worker(per_burst: int, bursts: int, mode: str, inner: int = 1, segment: float = 0.0) -> dict:
     import resource
     import time
     import tracemalloc
@@ -55,7 +56,7 @@ def worker(per_burst: int, bursts: int, mode: str, inner: int = 1) -> dict:
     base = tracemalloc.get_traced_memory()[0]
     engine = CompiledEngine(initial, config, mode)
     start, cpu0 = time.perf_counter(), time.process_time()
-    engine.run()
+    run_through(engine, segment)
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu0
     peak = tracemalloc.get_traced_memory()[1] - base
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - rss0
@@ -64,7 +65,7 @@ def worker(per_burst: int, bursts: int, mode: str, inner: int = 1) -> dict:
     for _ in range(inner - 1):  # the least disturbed of several runs in this process
         again = CompiledEngine(initial, config, mode)
         start, cpu0 = time.perf_counter(), time.process_time()
-        again.run()
+        run_through(again, segment)
         walls.append(time.perf_counter() - start)
         cpus.append(time.process_time() - cpu0)
     wall, cpu = min(walls), min(cpus)
@@ -72,6 +73,18 @@ def worker(per_burst: int, bursts: int, mode: str, inner: int = 1) -> dict:
     return {"particles": n, "events": events, "wall_s": wall, "cpu_s": cpu, "us_per_event": 1e6 * wall / events,
             "events_per_s": events / wall, "peak_bytes_per_particle": peak / n,
             "peak_rss_per_particle": rss / n, "counters": engine.counters}
+
+
+def run_through(engine, segment: float) -> None:
+    """The whole eruption: one ``run()``, or (``segment`` > 0) ``advance`` by ``segment`` s of the engine's
+    clock at a time, each segment's events dropped (as a stream does once it has sent them: the memory of a
+    run too large to hold)."""
+    if segment <= 0:
+        engine.run()
+        return
+    horizon = 0.0
+    while not engine.advance(horizon).done:
+        horizon += segment
 
 
 def run_one(src: Path, per_burst: int, bursts: int, mode: str, timeout: float, inner: int = 1) -> dict:
@@ -98,11 +111,13 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--inner", type=int, default=1,
                     help="runs per process; a process reports its fastest (for short scenes on a busy machine)")
+    ap.add_argument("--segment", type=float, default=0.0, metavar="S",
+                    help="run in segments of S s of sim time, each dropped once run (worker only; 0: one run())")
     ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per run")
     args = ap.parse_args()
     if args.worker:
         p, b = map(int, args.worker.split("x"))
-        print(json.dumps(worker(p, b, args.mode, args.inner)))
+        print(json.dumps(worker(p, b, args.mode, args.inner, args.segment)))
         return
     scenes = args.scene or ["20x100", "200x100", "2000x10"]
     with tempfile.TemporaryDirectory() as tmp:

@@ -246,3 +246,27 @@ def test_the_drag_speed_benchmark_writes_its_table(tmp_path):
     assert rows[1]["flights_drag"] > 0 and rows[0]["flights_drag"] == 0
     assert rows[1]["collisions"] == rows[2]["collisions"]
     assert "| compiled, sphere drag (cells) |" in (tmp_path / "air_engine.md").read_text()
+
+
+def test_cells_scaling_in_segments_runs_the_same_eruption(tiny):
+    import cells_scaling
+    from ballistic_sim.physics.compiled.engine import CompiledEngine
+    from ballistic_sim.physics.engine import EngineConfig
+
+    initial, config = sample(tiny, 1), EngineConfig.from_scene(tiny)
+    whole, segmented = CompiledEngine(initial, config), CompiledEngine(initial, config)
+    cells_scaling.run_through(whole, 0.0)
+    cells_scaling.run_through(segmented, 0.05)
+    assert segmented.done and segmented.counters == whole.counters
+    np.testing.assert_array_equal(segmented.landing, whole.landing)
+
+
+def test_replay_rtf_counts_every_message(tmp_path, tiny):
+    import replay_rtf
+
+    path = tmp_path / "tiny.mcap"
+    made = replay_rtf.make_recording(speed.TABLE2, ["bursts.last_burst_time=0.3", "bursts.particles_per_burst.mean=6"],
+                                     "batched", path)
+    run = replay_rtf.run_once(path, 1e6)
+    assert run["complete"] and run["messages"] == made["messages"] and run["lost"] == {}
+    assert run["real_time_factor"] > 0 and run["first_message_s"] > 0 and run["replay_peak_rss_mb"] > 0
