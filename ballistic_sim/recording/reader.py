@@ -3,7 +3,11 @@
 *Intact* means: the summary is there, every CRC the file carries matches (each chunk's, the data
 section's and the summary's), every record parses, and each channel holds as many messages as the
 summary's statistics say. `Recording` checks that when it opens a file, in one pass that decompresses
-every chunk (0.27 s for the 17 MB Table 2 recording; about as long as reading its messages once).
+every chunk (0.27 s for the 17 MB Table 2 recording; about as long as reading its messages once): the
+file is read in order on the calling thread (the data section's CRC, every record outside the chunks),
+and each chunk is decompressed, CRC-checked and broken into its records on a thread pool (zstandard, lz4
+and zlib release the GIL), a few chunks in flight, their verdicts taken in file order, so the first damage
+reported is the one a reader in file order meets first.
 *Complete* means: the writer's ``completion`` record says everything was written (an eruption recorded
 to its end, a whole import); files from other writers have no such record and are taken as they are.
 
@@ -13,22 +17,25 @@ first damaged one, each topic's count says how many of how many were recovered, 
 """
 from __future__ import annotations
 
+import os
 import struct
 import zlib
-from collections import Counter
+from collections import Counter, deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
 from mcap.exceptions import EndOfFile
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 
 from . import COMPLETION_METADATA, RecordingError
 
 MAGIC = b"\x89MCAP0\r\n"
 _FOOTER = struct.Struct("<BQQQI")  # opcode, record length, summary_start, summary_offset_start, summary_crc
+CHECK_THREADS = max(1, min(4, os.cpu_count() or 1))  # chunks decompressed and checked at once (_verify)
 
 
 @dataclass(frozen=True)
@@ -98,12 +105,39 @@ class Recording:
             return problem
         counts: Counter = Counter()
         self._file.seek(0)
-        try:  # chunk CRCs, the data section CRC, every record's structure
-            for record in StreamReader(self._file, validate_crcs=True).records:
-                if isinstance(record, Message):
-                    counts[record.channel_id] += 1
-        except Exception as e:  # noqa: BLE001 - CRC, decompression, record errors: all mean damage
-            return f"damaged: {_why(e)}"
+        with ThreadPoolExecutor(CHECK_THREADS, thread_name_prefix="mcap-check") as pool:
+            chunks: deque = deque()  # the chunks being checked, in file order
+
+            def settle(in_flight: int) -> str | None:
+                """Count the oldest chunks' messages until ``in_flight`` remain; the first damage, if any."""
+                while len(chunks) > in_flight:
+                    try:
+                        records = chunks.popleft().result()
+                    except Exception as e:  # noqa: BLE001 - CRC, decompression, record errors: all mean damage
+                        return f"damaged: {_why(e)}"
+                    for record in records:
+                        if isinstance(record, Message):
+                            counts[record.channel_id] += 1
+                return None
+
+            problem = None
+            try:  # the data section CRC and every record's structure here, the chunks' CRCs on the pool
+                for record in StreamReader(self._file, validate_crcs=True, emit_chunks=True).records:
+                    if isinstance(record, Chunk):
+                        chunks.append(pool.submit(breakup_chunk, record, True))
+                        problem = settle(2 * CHECK_THREADS)
+                    elif isinstance(record, Message):
+                        counts[record.channel_id] += 1
+                    if problem:
+                        break
+                else:
+                    problem = settle(0)
+            except Exception as e:  # noqa: BLE001 - as above
+                problem = settle(0) or f"damaged: {_why(e)}"  # a damaged chunk before this point comes first
+            for f in chunks:
+                f.cancel()
+            if problem:
+                return problem
         stats = summary.statistics
         if stats is not None:
             promised = {cid: n for cid, n in stats.channel_message_counts.items() if n}
