@@ -155,6 +155,44 @@ def _previous_outputs(tmp_path) -> Path:
 CLASSES = ("flip", "cut", "zero", "special")
 
 
+def test_the_first_damage_in_file_order_is_the_one_reported(files, tmp_path):
+    """The check decompresses chunks on threads, several in flight: what it reports is still the damage a
+    reader in file order meets first (a later chunk's, or a record after it that no longer parses, never)."""
+    import io
+
+    from ballistic_sim.recording.mcap_writer import McapWriter
+
+    out, rng = io.BytesIO(), random.Random(5)
+    w = McapWriter(out, chunk_size=4096, threads=0)  # many chunks, more than are checked at once
+    w.start(profile="ros2", library="test")
+    channel = w.register_channel("/noise", "cdr", 0)
+    for k in range(300):
+        w.add_message(channel, k, rng.randbytes(1000), k, k)
+    w.finish()
+    data = out.getvalue()
+    chunks = make_reader(io.BytesIO(data)).get_summary().chunk_indexes
+    assert len(chunks) >= 20
+    first, later = chunks[1], chunks[2]  # both in flight at once
+
+    def problem(d: bytes) -> str:
+        path = tmp_path / "x.mcap"
+        path.write_bytes(d)
+        with Recording(path) as rec:
+            return rec.problem
+
+    inside = lambda c: c.chunk_start_offset + c.chunk_length - 3  # noqa: E731 - in the chunk's compressed records
+    alone = problem(_flip(data, inside(first)))
+    assert alone is not None and alone.startswith("damaged: ")
+    assert problem(_flip(_flip(data, inside(first)), inside(later))) == alone
+    after = [o for o, op in records(data) if o > first.chunk_start_offset]  # read while the chunk is checked
+    broken = bytearray(_flip(data, inside(first)))
+    broken[after[0] + 1:after[0] + 9] = struct.pack("<Q", 1 << 40)  # a record length past the end of the file
+    assert problem(bytes(broken)) == alone
+    broken = bytearray(data)
+    broken[after[0] + 1:after[0] + 9] = struct.pack("<Q", 1 << 40)
+    assert problem(bytes(broken)) not in (None, alone)  # that record alone is damage too, found as such
+
+
 @pytest.mark.parametrize("kind", CLASSES)
 def test_damaged_eruption_recording_is_refused_everywhere(kind, files, tmp_path, capsys):
     """info, replay and rerun: one line naming the file, exit 2, before anything is read or written."""
