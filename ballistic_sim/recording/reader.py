@@ -103,6 +103,21 @@ class Recording:
         problem = self._summary_crc()
         if problem:
             return problem
+        problem, counts = self._check_records()
+        if problem:
+            return problem
+        stats = summary.statistics
+        if stats is not None:
+            promised = {cid: n for cid, n in stats.channel_message_counts.items() if n}
+            if dict(counts) != promised or sum(counts.values()) != stats.message_count:
+                return (f"damaged: its chunks hold {sum(counts.values())} messages, its statistics say "
+                        f"{stats.message_count}")
+        return None
+
+    def _check_records(self) -> tuple[str | None, Counter]:
+        """Every record read in file order (the data section's CRC, the records' structure) and every chunk
+        decompressed and CRC-checked on the pool, a few in flight, their verdicts taken in file order: the
+        first damage a reader in file order meets (or None), and the messages per channel id."""
         counts: Counter = Counter()
         self._file.seek(0)
         with ThreadPoolExecutor(CHECK_THREADS, thread_name_prefix="mcap-check") as pool:
@@ -121,7 +136,7 @@ class Recording:
                 return None
 
             problem = None
-            try:  # the data section CRC and every record's structure here, the chunks' CRCs on the pool
+            try:
                 for record in StreamReader(self._file, validate_crcs=True, emit_chunks=True).records:
                     if isinstance(record, Chunk):
                         chunks.append(pool.submit(breakup_chunk, record, True))
@@ -136,15 +151,7 @@ class Recording:
                 problem = settle(0) or f"damaged: {_why(e)}"  # a damaged chunk before this point comes first
             for f in chunks:
                 f.cancel()
-            if problem:
-                return problem
-        stats = summary.statistics
-        if stats is not None:
-            promised = {cid: n for cid, n in stats.channel_message_counts.items() if n}
-            if dict(counts) != promised or sum(counts.values()) != stats.message_count:
-                return (f"damaged: its chunks hold {sum(counts.values())} messages, its statistics say "
-                        f"{stats.message_count}")
-        return None
+        return problem, counts
 
     def _summary_crc(self) -> str | None:
         size = self._file.seek(0, 2)
