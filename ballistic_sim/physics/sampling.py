@@ -38,7 +38,9 @@ class InitialState:
 
 
 def density_to_mass(density, diameter):
-    return density * (np.pi / 6.0) * diameter**3
+    # d * d * d, not d**3: numpy's power is CPU-dispatched (its AVX-512 kernel rounds differently from
+    # libm's pow), and one ulp of one mass changes a dense plume; products round the same on any CPU.
+    return density * (np.pi / 6.0) * (diameter * diameter * diameter)
 
 
 def truncated_normal(rng: np.random.Generator, dist: Normal, n: int, allowed: Range) -> np.ndarray:

@@ -39,12 +39,13 @@ def test_dense_inelastic_bursts_terminate_with_a_bounded_event_count(restitution
     assert np.all(lost[speeds < scene.collisions.elastic_below] == 0.0)
 
 
-def test_without_the_guard_the_same_burst_is_an_event_storm():
-    """The foil: elastic_below = 0 (no guard) on one 200-bomb burst. With the guard it takes 565
-    events; without, it exceeds 2000 within 3 ms of sim time, collisions piling up in one cluster."""
-    one = {"bursts": {"last_burst_time": 0.5}}
-    guarded = simulate(hard_scene("collapse", one))
-    assert guarded.summary["events"] < 1000
-    storm = hard_scene("collapse", {**one, "collisions": {"elastic_below": 0.0}, "limits": {"max_events": 2000}})
+@pytest.mark.parametrize("seed", [1, 3, 8])
+def test_without_the_guard_the_same_bursts_are_an_event_storm(seed):
+    """The foil: elastic_below = 0 (no guard) on the case's two 200-bomb bursts. With the guard they
+    take 1257-4141 events (seeds 1-10); without, each of those ten seeds passes twice its guarded count,
+    collisions piling up in one cluster (one burst alone is too few: 1 seed in 10 storms)."""
+    guarded = simulate(hard_scene("collapse", {"seed": seed})).summary["events"]
+    storm = hard_scene("collapse", {"seed": seed, "collisions": {"elastic_below": 0.0},
+                                    "limits": {"max_events": 2 * guarded}})
     with np.errstate(over="ignore"), pytest.raises(EventStormError):
         simulate(storm)
