@@ -40,6 +40,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
+from child_process import spin_while_running  # noqa: E402
 from ballistic_sim.physics.scene import dump_scene, load_scene  # noqa: E402
 from ballistic_sim.ros import topics, wire  # noqa: E402
 from ballistic_sim_msgs.msg import EruptionStatus  # noqa: E402
@@ -90,14 +91,7 @@ def run_once(scene_path: str, subscribe_all: bool, tree: Path | None = None, eve
     proc = subprocess.Popen([sys.executable, "-m", "ballistic_sim.ros.eruption_node", "--ros-args", *args],
                             stdout=log, stderr=subprocess.STDOUT, cwd=tree, env=dict(os.environ, PYTHONPATH=str(tree)))
     deadline = start + DEADLINE_S
-    exited = None  # (status, rusage) once the node is gone, reaped here (proc.poll() would lose its rusage)
-    while not final and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-        if exited is None:
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-            exited, gone = ((status, usage), time.monotonic()) if pid else (None, None)
-        elif time.monotonic() - gone > 2.0:  # what it sent before exiting has had time to arrive
-            break
+    exited = spin_while_running(executor, proc, lambda: bool(final), deadline, grace=2.0)
     # topics are independent streams: the final status can overtake the last events, so keep reading
     # until every event it counts has arrived (the node waits for acknowledgements before exiting)
     wanted = {topics.BURSTS.name: "bursts_done", topics.COLLISIONS.name: "collisions",

@@ -34,6 +34,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
+from child_process import spin_while_running  # noqa: E402
 from ballistic_sim.recording.reader import open_recording  # noqa: E402
 from ballistic_sim.ros import topics  # noqa: E402
 
@@ -83,14 +84,7 @@ def run_once(path: Path, rate: float) -> dict:
     proc = subprocess.Popen([str(Path(sys.executable).with_name("ballistic-sim")), "replay", str(path),
                              "--rate", repr(rate), "--wait-for-subscribers", "1"],
                             stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
-    deadline, exited, gone = start + DEADLINE_S, None, None
-    while counts != expected and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-        if exited is None:
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-            exited, gone = ((status, usage), time.monotonic()) if pid else (None, None)
-        elif time.monotonic() - gone > 5.0:  # what it sent before exiting has had time to arrive
-            break
+    exited = spin_while_running(executor, proc, lambda: counts == expected, start + DEADLINE_S, grace=5.0)
     status, usage = exited or os.wait4(proc.pid, 0)[1:]
     node.destroy_node()
     rclpy.shutdown(context=context)

@@ -270,3 +270,14 @@ def test_replay_rtf_counts_every_message(tmp_path, tiny):
     run = replay_rtf.run_once(path, 1e6)
     assert run["complete"] and run["messages"] == made["messages"] and run["lost"] == {}
     assert run["real_time_factor"] > 0 and run["first_message_s"] > 0 and run["replay_peak_rss_mb"] > 0
+
+
+def test_node_rtf_counts_every_event(tmp_path, tiny):
+    import node_rtf
+    from ballistic_sim.physics.scene import dump_scene
+
+    path = tmp_path / "tiny.yaml"
+    dump_scene(tiny, path)
+    run = node_rtf.run_once(str(path), subscribe_all=True, events="batched")
+    assert run["events_complete"] and run["real_time_factor"] > 0 and run["node_peak_rss_mb"] > 0
+    assert run["messages_received"]["/eruption/particles"] > 0
