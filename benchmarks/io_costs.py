@@ -100,17 +100,17 @@ def main() -> None:
     args = p.parse_args()
     tmp = Path(tempfile.mkdtemp())
     if args.mcap:
-        mcap, name, cases = args.mcap, args.mcap.name, {}
+        mcap, name = args.mcap, args.mcap.name
+        cases = {"open_checked_s": lambda: open_checked(mcap)}
     else:
         scene = load_scene(args.scene)
         mcap, name = tmp / "eruption.mcap", scene.name
         record_offline(StreamConfig(scene=scene, seed=scene.seed), mcap)
         data = mcap.read_bytes()
-        cases = {"write_as_output_s": lambda: write_as_output(data, tmp / "copy.mcap"),
+        cases = {"open_checked_s": lambda: open_checked(mcap), "open_and_read_s": lambda: read_checked(mcap),
+                 "read_unchecked_s": lambda: read_unchecked(mcap),
+                 "write_as_output_s": lambda: write_as_output(data, tmp / "copy.mcap"),
                  "write_plain_s": lambda: write_plain(data, tmp / "plain.mcap")}
-    cases = {"open_checked_s": lambda: open_checked(mcap),
-             **({} if args.mcap else {"open_and_read_s": lambda: read_checked(mcap),
-                                      "read_unchecked_s": lambda: read_unchecked(mcap)}), **cases}
     trees = {"this tree": ROOT, **({"baseline": args.baseline.resolve()} if args.baseline else {})}
     runs = {name: [] for name in cases}
     fresh = {tree: [] for tree in trees}  # (wall, CPU) of an open in a new process

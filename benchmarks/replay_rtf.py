@@ -64,17 +64,13 @@ def run_once(path: Path, rate: float) -> dict:
     rclpy.init(context=context)
     node = rclpy.create_node("replay_bench", context=context)
     counts = dict.fromkeys(expected, 0)
-    times: list[float] = []  # wall time of the first and of the latest message
+    seen = {"first": None, "last": None}  # wall times of the first and of the latest message
     qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
     for name, cls in types.items():
         def on_message(data, name=name):
-            now = time.monotonic()
-            if not times:
-                times.append(now)
-            elif len(times) == 1:
-                times.append(now)
-            else:
-                times[1] = now
+            seen["last"] = time.monotonic()
+            if seen["first"] is None:
+                seen["first"] = seen["last"]
             counts[name] += 1
         node.create_subscription(cls, name, on_message, qos, raw=True)
     executor = EventsExecutor(context=context)
@@ -91,8 +87,9 @@ def run_once(path: Path, rate: float) -> dict:
     if os.waitstatus_to_exitcode(status) != 0:
         log.seek(0)
         raise RuntimeError(f"replay failed: {log.read()[-500:]}")
-    wall = times[-1] - times[0] if len(times) > 1 else None
-    return {"first_message_s": times[0] - start if times else None, "streaming_wall_s": wall,
+    first = seen["first"]
+    wall = seen["last"] - first if first is not None else None
+    return {"first_message_s": first - start if first is not None else None, "streaming_wall_s": wall,
             "sim_span_s": span_s, "real_time_factor": span_s / wall if wall else None,
             "complete": counts == expected, "lost": {n: expected[n] - counts[n] for n in expected if counts[n] != expected[n]},
             "replay_cpu_s": usage.ru_utime + usage.ru_stime, "replay_peak_rss_mb": usage.ru_maxrss / 1024,

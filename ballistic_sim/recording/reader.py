@@ -35,7 +35,7 @@ from . import COMPLETION_METADATA, RecordingError
 
 MAGIC = b"\x89MCAP0\r\n"
 _FOOTER = struct.Struct("<BQQQI")  # opcode, record length, summary_start, summary_offset_start, summary_crc
-CHECK_THREADS = max(1, min(4, os.cpu_count() or 1))  # chunks decompressed and checked at once (_verify)
+CHECK_THREADS = max(1, min(4, os.cpu_count() or 1))  # chunks decompressed and checked at once (_check_records)
 
 
 @dataclass(frozen=True)
