@@ -3,6 +3,7 @@ both broad phases, on Table 2, dense scenes and every hard case; audit of its re
 watchdog; determinism; the numpy rounding orders its kernels copy."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -97,6 +98,35 @@ def test_cell_size_and_frame_age_do_not_change_results(cell_factor, reframe):
     got = [_event_key(e) for e in engine.events()]
     assert got == ref
     assert engine.counters["crossings"] > 0 and engine.counters["rebuilds"] > 0
+
+
+@pytest.mark.parametrize("velocity, cell_factor", [((0.0, 0.0, 0.0), None), ((35.0, -120.0, 400.0), None),
+                                                  ((-3.0, 2.0, 61.0), 1.001)])
+def test_the_grids_velocity_does_not_change_results(velocity, cell_factor):
+    """The cells may move through the free-fall frame at any constant velocity (a Galilean boost):
+    at rest, far faster than any bomb, or with tight cells: still the reference engine's events."""
+    scene = dense(0.5)
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    ref = [_event_key(e) for e in Engine(initial, config).events()]
+    cell_size = None if cell_factor is None else cell_factor * initial.diameter.max()
+    engine = CompiledEngine(initial, config, "cells", cell_size=cell_size, grid_velocity=velocity)
+    assert [_event_key(e) for e in engine.events()] == ref
+    assert engine.counters["crossings"] > 0
+
+
+def test_the_grid_follows_the_plume():
+    """By default the cells move with the airborne bombs' mean frame velocity (set at each rebuild): a
+    dense burst rising at ~40 m/s crosses far fewer cells than through cells at rest in the free-fall
+    frame, with the same events."""
+    scene = apply_overrides(dense(0.5), ["bursts.particles_per_burst.mean=300", "bursts.last_burst_time=0.3"])
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    follow = CompiledEngine(initial, config, "cells")
+    still = CompiledEngine(initial, config, "cells", grid_velocity=(0.0, 0.0, 0.0))
+    a, b = follow.run(), still.run()
+    assert np.array_equal(a.collision_rows, b.collision_rows) and len(a.collision_rows) > 300
+    assert follow.counters["rebuilds"] > 0
+    assert follow.counters["axis_crossings"][2] < 0.5 * still.counters["axis_crossings"][2]
+    assert follow.counters["crossings"] < 0.75 * still.counters["crossings"]
 
 
 @pytest.mark.parametrize("reframe", [None, 0.01])
@@ -207,6 +237,9 @@ def test_bad_arguments_say_what_is_wrong():
         CompiledEngine(initial, config, "octree")
     with pytest.raises(ValueError, match="cell_size"):
         CompiledEngine(initial, config, "cells", cell_size=0.5 * initial.diameter.max())
+    for velocity in ((1.0, 2.0), (0.0, math.nan, 0.0)):
+        with pytest.raises(ValueError, match="grid_velocity must be three finite numbers"):
+            CompiledEngine(initial, config, "cells", grid_velocity=velocity)
 
 
 def test_kernels_round_as_the_reference():

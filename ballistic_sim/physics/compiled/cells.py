@@ -4,7 +4,10 @@ The flight model gives every trajectory as a straight line in one common frame (
 the cells' bound on displacement). For the parabola that frame falls freely with gravity
 (``z' = z + g/2 (t - T)^2`` for a reference time ``T``) and the line is exact, so event-driven cell lists
 work as in hard-sphere MD. At equal times the frame differs from the ground's by one common shift, so
-distances (and contacts) are the same in both. (A model whose trajectories only stay near such a line,
+distances (and contacts) are the same in both. The grid itself moves through that frame at a constant
+velocity U (``grid_line``), by default the airborne bombs' mean frame velocity, set at each rebuild
+(``set_grid_velocity``): a plume rising at ~40 m/s as a whole then crosses cells only by its spread
+about U (issue 18: 2.2 M against 1.4 M crossings on the dense 2e4 scene); any U gives the same contacts. (A model whose trajectories only stay near such a line,
 drag's envelope, needs the cells enlarged by its spread and the frame rebuilt before it grows too
 large: the cell size bounds and the rebuild interval, set in engine.py.)
 
@@ -33,7 +36,7 @@ from numba import njit
 
 from .kernels import FLAT, INLINE
 from .layout import (ADAPT_K, AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, CROSSING, CROSSINGS, CVER, CX, DONE,
-                     EMPTY, FRAME_T, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, N_AIR, NXT, PAIR_TESTS, PRV, RELINE,
+                     EMPTY, FOLLOW, FRAME_T, FRAME_U, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, N_AIR, NXT, PAIR_TESTS, PRV, RELINE,
                      SLOT, T0, THETA, THETA_K, TLAND)
 from .models import frame_line, line_ends
 from .prefetch import prefetch, prefetch_row
@@ -50,11 +53,43 @@ def bucket(cx, cy, cz, mask):
     return np.int64(h & np.uint64(mask))
 
 
+@njit(**INLINE)
+def grid_line(S, i):
+    """i's line ``a + w (t - t0)`` in the grid's frame: the flight model's frame line seen from a grid
+    that moves through that frame at the constant velocity ``pf[FRAME_U:+3]`` from the frame's
+    reference time (a Galilean boost: straight lines stay straight, and distances at one instant are
+    unchanged, so any velocity gives the same contacts; the bulk velocity of the plume gives the
+    fewest crossings, see set_grid_velocity)."""
+    F, pf = S.F, S.pf
+    a, w = frame_line(S.flight, i, F[i, T0], anchor(F, i), pf[FRAME_T])
+    d = F[i, T0] - pf[FRAME_T]
+    u0, u1, u2 = pf[FRAME_U], pf[FRAME_U + 1], pf[FRAME_U + 2]
+    return (a[0] - u0 * d, a[1] - u1 * d, a[2] - u2 * d), (w[0] - u0, w[1] - u1, w[2] - u2)
+
+
+@njit(**FLAT)
+def set_grid_velocity(S):
+    """The grid's velocity for a new frame: the mean frame velocity of the airborne bombs. A plume
+    that rises as a whole then crosses cells only by its spread about that velocity."""
+    F, air, pf = S.F, S.air, S.pf
+    n = S.cnt[N_AIR]
+    if not S.pi[FOLLOW] or n == 0:
+        return
+    s0 = s1 = s2 = 0.0
+    for k in range(n):
+        i = air[k]
+        _, w = frame_line(S.flight, i, F[i, T0], anchor(F, i), pf[FRAME_T])
+        s0 += w[0]
+        s1 += w[1]
+        s2 += w[2]
+    pf[FRAME_U], pf[FRAME_U + 1], pf[FRAME_U + 2] = s0 / n, s1 / n, s2 / n
+
+
 @njit(**FLAT)
 def place(S, i, t):
     """Book particle i in the cell that holds its frame position at time t."""
     F = S.F
-    a, w = frame_line(S.flight, i, F[i, T0], anchor(F, i), S.pf[FRAME_T])
+    a, w = grid_line(S, i)
     for axis in range(3):
         S.I[i, CX + axis] = np.int64(math.floor((a[axis] + w[axis] * (t - F[i, T0])) / S.pf[CELL_X + axis]))
 
@@ -87,7 +122,7 @@ def next_crossing(S, i, now):
     """(time, axis, direction) of particle i's next cell-face crossing; time inf if it never crosses."""
     F, I = S.F, S.I
     best, best_axis, best_dir = math.inf, 0, 0
-    a, w = frame_line(S.flight, i, F[i, T0], anchor(F, i), S.pf[FRAME_T])
+    a, w = grid_line(S, i)
     for axis in range(3):
         size = S.pf[CELL_X + axis]
         if w[axis] > 0.0:
@@ -214,6 +249,7 @@ def rebook_all(S, now):
     I, air = S.I, S.air
     n = S.cnt[N_AIR]
     S.pf[FRAME_T] = now
+    set_grid_velocity(S)
     for k in range(n):
         S.head[I[air[k], SLOT]] = EMPTY
     for k in range(n):

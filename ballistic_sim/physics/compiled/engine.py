@@ -25,7 +25,9 @@ cells where bombs cross z faces more often), within ``[1 + CELL_MARGIN, CELL_MAX
 reach (the margin keeps contacts clear of rounding in crossing times); a dense burst
 triggers a rebuild early (cells.too_coarse). Frame reference time: rebuilt every ``reframe_interval``
 s (default ``sqrt(3 cell_z / g)``, following cell_z, which balances the rebuild cost against the extra
-crossings of an aging frame, see loop.py).
+crossings of an aging frame, see loop.py). The grid's velocity in that frame: ``grid_velocity`` fixes
+it (m/s); by default each rebuild sets it to the airborne bombs' mean (cells.set_grid_velocity), so a
+plume that rises as a whole crosses cells only by its spread.
 
 Memory, per particle (about 0.75 kB; N = 2e6 needs ~1.5 GB plus the collision rows): state F 80 B
 and I 104 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
@@ -95,7 +97,8 @@ class CompiledEngine:
     """One eruption. Call ``run()`` once (``events()`` runs it if needed and replays the events)."""
 
     def __init__(self, initial: InitialState, config: EngineConfig, broadphase: str = "cells",
-                 cell_size: float | None = None, reframe_interval: float | None = None):
+                 cell_size: float | None = None, reframe_interval: float | None = None,
+                 grid_velocity: tuple[float, float, float] | None = None):
         if broadphase not in BROADPHASES:
             raise ValueError(f"broadphase must be one of {BROADPHASES}, got {broadphase!r}")
         n = len(initial)
@@ -125,6 +128,11 @@ class CompiledEngine:
             raise ValueError(f"cell_size must be >= the largest diameter{skin} times {1 + CELL_MARGIN} "
                              f"({floor!r} m), got {cell_size!r}")
         self.cell_size = float(cell_size)
+        if grid_velocity is not None:
+            grid_velocity = tuple(float(u) for u in grid_velocity)
+            if len(grid_velocity) != 3 or not all(math.isfinite(u) for u in grid_velocity):
+                raise ValueError(f"grid_velocity must be three finite numbers (m/s), got {grid_velocity!r}")
+        self.grid_velocity = grid_velocity
         g = config.gravity
         self.theta_k = 0.0  # THETA / sqrt(cell size) when THETA follows adaptive cells
         if reframe_interval is None:
@@ -235,7 +243,8 @@ class CompiledEngine:
         return new_state(self.initial, self.config, self._compiled_flight(), capacity=capacity, origin=self.origin,
                          cells=cells, max_events=self.max_events, theta=self.reframe_interval,
                          cell_size=self.cell_size, cell_bounds=self.cell_bounds, theta_k=self.theta_k,
-                         adaptive=self.adaptive, adapt_k=self.adapt_k, members=self._members, mstart=self._mstart)
+                         adaptive=self.adaptive, adapt_k=self.adapt_k, grid_velocity=self.grid_velocity,
+                         members=self._members, mstart=self._mstart)
 
     def _sync(self, S: State) -> None:
         """The engine's counters and flight model as the loop left them."""

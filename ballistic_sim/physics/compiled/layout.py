@@ -23,14 +23,16 @@ I_COLUMNS = 13
 # float parameters (pf): restitution, collapse guard, clock origin, frame rebuild interval, frame
 # reference time, cell sizes, adaptive cells (cells.adapt_cells): bounds of the cell size and
 # THETA / sqrt(cell size) (0: THETA fixed); HORIZON: the loop pauses before an event after it (engine
-# clock; inf: run to the end). Gravity and the ground are the flight model's and the ground's own
+# clock; inf: run to the end); FRAME_U: the grid's velocity in the flight model's frame (3 floats,
+# cells.grid_line). Gravity and the ground are the flight model's and the ground's own
 # (state.State.flight, .ground).
 (RESTITUTION, ELASTIC_BELOW, ORIGIN, THETA, FRAME_T, CELL_X, CELL_Y, CELL_Z, CELL_MIN, CELL_MAX, THETA_K, ADAPT_K,
- HORIZON) = range(13)
-PF_SIZE = 13
-# integer parameters (pi): ADAPT: resize the cells at each rebuild
-COLLISIONS_ON, CELLS, MAX_EVENTS, MASK, ADAPT = range(5)
-PI_SIZE = 5
+ HORIZON, FRAME_U) = range(14)
+PF_SIZE = FRAME_U + 3
+# integer parameters (pi): ADAPT: resize the cells at each rebuild; FOLLOW: move the grid with the plume
+# (FRAME_U: the airborne bombs' mean frame velocity, set at each rebuild; else FRAME_U stays as given)
+COLLISIONS_ON, CELLS, MAX_EVENTS, MASK, ADAPT, FOLLOW = range(6)
+PI_SIZE = 6
 # counters (cnt)
 # (N_ROWS, N_LOG: collision rows and log entries written so far, so that the loop can pause and resume)
 PROCESSED, STALE, GUARDED, CROSSINGS, STALE_CROSSINGS, REBUILDS, N_AIR, PAIR_TESTS, DUPLICATES = range(9)

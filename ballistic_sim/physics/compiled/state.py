@@ -50,9 +50,10 @@ def table_size(n: int) -> int:
 
 def new_state(initial, config, flight, *, capacity: int, origin: float, cells: bool, max_events: int, theta: float,
               cell_size: float, cell_bounds: tuple[float, float], theta_k: float, adaptive: bool, adapt_k: float,
-              members: np.ndarray, mstart: np.ndarray) -> State:
+              members: np.ndarray, mstart: np.ndarray, grid_velocity: tuple[float, float, float] | None = None) -> State:
     """The state before the first burst, with a heap of ``capacity`` rows; ``flight``: the run's compiled
-    flight model (models.FLIGHT)."""
+    flight model (models.FLIGHT); ``grid_velocity``: the cells' fixed velocity (None: they follow the
+    plume, cells.set_grid_velocity)."""
     n, n_bursts = len(initial), len(initial.burst_times)
     F = np.empty((n, L.F_COLUMNS))
     F[:, L.T0] = 0.0
@@ -75,9 +76,10 @@ def new_state(initial, config, flight, *, capacity: int, origin: float, cells: b
     pf[L.CELL_X:L.CELL_Z + 1] = cell_size
     pf[[L.CELL_MIN, L.CELL_MAX, L.THETA_K, L.ADAPT_K]] = (*cell_bounds, theta_k, adapt_k)
     pf[L.HORIZON] = np.inf
+    pf[L.FRAME_U:L.FRAME_U + 3] = grid_velocity or 0.0
     pi = np.zeros(L.PI_SIZE, dtype=np.int64)
-    pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK, L.ADAPT]] = (
-        int(config.collisions), int(cells), max_events, buckets - 1, int(adaptive))
+    pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK, L.ADAPT, L.FOLLOW]] = (
+        int(config.collisions), int(cells), max_events, buckets - 1, int(adaptive), int(grid_velocity is None))
     n_rows, n_log = max(16, n // 4), 3 * n + n_bursts + 16
     return State(
         flight=flight, ground=config.ground, F=F, I=I, pf=pf, pi=pi, cnt=np.zeros(L.N_COUNTERS, dtype=np.int64),
