@@ -281,3 +281,19 @@ def test_node_rtf_counts_every_event(tmp_path, tiny):
     run = node_rtf.run_once(str(path), subscribe_all=True, events="batched")
     assert run["events_complete"] and run["real_time_factor"] > 0 and run["node_peak_rss_mb"] > 0
     assert run["messages_received"]["/eruption/particles"] > 0
+
+
+def test_plume_state_rows_add_up():
+    """benchmarks/plume_state.py: its steps together hold the whole eruption's events, and the free path
+    is the speed over the collision rate."""
+    import plume_state
+    from ballistic_sim.physics.compiled.engine import CompiledEngine
+    from ballistic_sim.physics.engine import EngineConfig
+
+    rows = plume_state.plume_rows(40, 3, 0.5)
+    scene = load_scene(speed.TABLE2, ["bursts.particles_per_burst.mean=40", "bursts.last_burst_time=0.30000000000000004"])
+    whole = CompiledEngine(sample(scene, 1), EngineConfig.from_scene(scene), "cells")
+    whole.run()
+    assert sum(r["events"] for r in rows) == whole.processed
+    busy = [r for r in rows if r["collisions_per_bomb_s"] > 0]
+    assert busy and all(r["free_path_m"] == pytest.approx(r["speed_rms_m_s"] / r["collisions_per_bomb_s"]) for r in busy)
