@@ -60,9 +60,8 @@ PATCHES = [
      "    prof[4] += c1 - c0\n    prof[5] += c2 - c1\n    prof[6] += cycles() - c2"),
     ("broadphase.py", "from .kernels import FLAT, HOT\n", "from .kernels import FLAT, HOT, cycles\n"),
     ("broadphase.py", "def test_new_layer(S, c, axis, direction, now):", "def test_new_layer(S, c, axis, direction, now, prof):"),
-    ("broadphase.py", "    n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, S.I, S.head, S.cand, S.pi[MASK])\n"
-     "    test_candidates(S, c, n, now)",
-     "    c0 = cycles()\n    n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, S.I, S.head, S.cand, S.pi[MASK])\n"
+    ("broadphase.py", "    test_candidates(S, c, gather_new_layer(S, c, axis, direction), now)",
+     "    c0 = cycles()\n    n = gather_new_layer(S, c, axis, direction)\n"
      "    c1 = cycles()\n    test_candidates(S, c, n, now)\n"
      "    prof[7] += c1 - c0\n    prof[8] += cycles() - c1"),
     ("engine.py", "status, t_storm = run(S)", "status, t_storm = run(S, PROF)"),

@@ -139,9 +139,40 @@ def test_adaptive_cells_resize_without_changing_results(reframe):
     ref = [_event_key(e) for e in Engine(initial, config).events()]
     engine = CompiledEngine(initial, config, "cells", reframe_interval=reframe)
     assert [_event_key(e) for e in engine.events()] == ref
-    sizes, d_max = engine.counters["cell_size_last"], initial.diameter.max()
+    sizes, (lo, hi) = engine.counters["cell_size_last"], engine.cell_bounds
     assert engine.counters["rebuilds"] > 1 and sizes != [engine.cell_size] * 3
-    assert all(d_max * 1.001 <= s <= 8.0 * d_max for s in sizes)
+    assert all(lo <= s <= hi for s in sizes) and hi == 8.0 * initial.diameter.max()
+
+
+@pytest.mark.parametrize("cell_factor", [0.76, 0.9])
+def test_size_classes_find_every_contact(cell_factor):
+    """Cells smaller than the largest diameter (fixed, so the size classes are on throughout): the bombs
+    over SPLIT of it are booked in cells twice the size, and every contact (small with small, small
+    with large, large with large) is still found: the reference engine's events."""
+    from ballistic_sim.physics.compiled.engine import SPLIT
+
+    scene = dense(0.5)
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    d = initial.diameter
+    large = d > SPLIT * d.max()
+    assert 10 < large.sum() < len(d) - 10
+    ref = [_event_key(e) for e in Engine(initial, config).events()]
+    engine = CompiledEngine(initial, config, "cells", cell_size=cell_factor * d.max())
+    assert [_event_key(e) for e in engine.events()] == ref
+    assert engine.counters["size_classes"]
+    pairs = engine.run().collision_pairs
+    assert (large[pairs[:, 0]] != large[pairs[:, 1]]).sum() > 10 and (large[pairs[:, 0]] & large[pairs[:, 1]]).sum() > 0
+
+
+def test_one_size_class_where_the_bombs_are_alike():
+    """Equal diameters: no bomb is large, the cells must cover the whole diameter (as without classes)."""
+    scene = apply_overrides(dense(0.5), ["particles.diameter={mean: 1.0, sigma: 0.0}"])
+    initial, config = sample(scene, scene.seed), EngineConfig.from_scene(scene)
+    with pytest.raises(ValueError, match="cell_size must be >= the largest diameter"):
+        CompiledEngine(initial, config, "cells", cell_size=0.9)
+    engine = CompiledEngine(initial, config, "cells")
+    engine.run()
+    assert not engine.counters["size_classes"] and engine.cell_bounds[0] == pytest.approx(1.001)
 
 
 def test_heap_purge_keeps_the_outdated_count():

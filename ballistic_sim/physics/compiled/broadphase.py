@@ -16,10 +16,10 @@ import math
 
 from numba import njit
 
-from .cells import adapt_cells, gather_block, layer, mark_counts, rebook_all
+from .cells import adapt_cells, gather_neighbours, gather_new_layer, mark_counts, rebook_all
 from .kernels import FLAT, HOT
-from .layout import (ADAPT, AIRPOS, CELLS, COLLISION, COLLISIONS_ON, CX, DONE, F_FIELDS, HIT_T, MASK, N_AIR,
-                     PAIR_TESTS, PARTNER, RAD, REBUILDS, T0, TLAND, VER)
+from .layout import (ADAPT, AIRPOS, CELLS, COLLISION, COLLISIONS_ON, CROSSINGS, DONE, F_FIELDS, HIT_T,
+                     MARK_CROSSINGS, MARK_TESTS, N_AIR, PAIR_TESTS, PARTNER, RAD, REBUILDS, T0, TLAND, VER)
 from .models import advance, contact_possible, contact_time
 from .prefetch import prefetch_row
 from .queue import push
@@ -168,29 +168,27 @@ def test_pair(S, i, j, now):
 def test_changed(S, c, now, newer_only):
     """Contacts of c (just anchored, or after a rebuild) with its possible partners."""
     if S.pi[CELLS]:
-        x, y, z = S.I[c, CX], S.I[c, CX + 1], S.I[c, CX + 2]
-        n = gather_block(c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, S.I, S.head, S.cand, S.pi[MASK])
-        test_candidates(S, c, n, now)
+        test_candidates(S, c, gather_neighbours(S, c, newer_only), now)
     else:
         test_all(S, c, now)
 
 
 @njit(**HOT)
 def test_new_layer(S, c, axis, direction, now):
-    """After c crossed into a new cell along ``axis``: the 9 cells that just became adjacent."""
-    lo0, hi0, lo1, hi1, lo2, hi2 = layer(S.I[c, CX], S.I[c, CX + 1], S.I[c, CX + 2], axis, direction)
-    n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, S.I, S.head, S.cand, S.pi[MASK])
-    test_candidates(S, c, n, now)
+    """After c crossed into a new cell along ``axis``: the cells that just became adjacent."""
+    test_candidates(S, c, gather_new_layer(S, c, axis, direction), now)
 
 
 @njit(**FLAT)
 def rebuild(S, now):
     """New frame reference time T = now (and, adaptive, a new cell size): re-book every airborne
     bomb and test all neighbours."""
+    cnt = S.cnt
+    crossings, tests = cnt[CROSSINGS] - cnt[MARK_CROSSINGS], cnt[PAIR_TESTS] - cnt[MARK_TESTS]  # since the last
     if S.pi[ADAPT]:
-        adapt_cells(S.cnt, S.pf)
-        mark_counts(S.cnt)
-    rebook_all(S, now)
+        adapt_cells(cnt, S.pf)
+        mark_counts(cnt)
+    rebook_all(S, now, tests / crossings if crossings > 0 else 0.0)
     for k in range(S.cnt[N_AIR]):  # adjacency changed arbitrarily: every neighbouring pair, once
         test_changed(S, S.air[k], now, True)
     S.cnt[REBUILDS] += 1

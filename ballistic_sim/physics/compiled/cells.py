@@ -17,6 +17,17 @@ are told apart by each particle's booked cell (CX, CY, CZ). A contact needs cent
 <= R1 + R2 <= the largest diameter D, so with cell sizes >= D (times a margin against rounding in the
 crossing times) every contact partner is within the 27 neighbouring cells at the time of contact.
 
+Size classes (issue 18): a polydisperse plume's cells need only cover the contacts of its small bombs,
+if the few large ones (diameter over ``engine.SPLIT`` of the largest) are booked in cells twice the size
+(2 x 2 x 2 small ones, in a second table after the first in ``head``). A small bomb's large cell is its
+small cell halved (``x >> 1``), so its adjacency to a large bomb changes only at its own crossings or at
+the large bomb's: a small bomb gathers its 27 small cells and, in the large table, the 27 large cells
+around its large cell (at a crossing, the new layer of each that changed); a large bomb gathers its 27
+large cells and the 6 x 6 x 6 small cells they hold. The small cells then only need to be as large as
+the largest small diameter (and half the largest). The classes are on only while the cells are below the
+largest diameter and (adaptive cells) the pair tests outweigh the crossings (``set_classes``, at each
+rebuild): where they do not, a large bomb's block costs more than the small cells save.
+
 The cell a particle is booked in changes only at its crossing events (and when it is re-anchored or
 the grid is rebuilt), never by recomputing it from a position: the bookkeeping stays consistent with the
 crossing times whatever their rounding. Cell sizes adapt at each rebuild (``adapt_cells``).
@@ -34,10 +45,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels import FLAT, INLINE
-from .layout import (ADAPT_K, AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, CROSSING, CROSSINGS, CVER, CX, DONE,
-                     EMPTY, FOLLOW, FRAME_T, FRAME_U, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, N_AIR, NXT, PAIR_TESTS, PRV, RELINE,
-                     SLOT, T0, THETA, THETA_K, TLAND)
+from .kernels import FLAT, HOT, INLINE
+from .layout import (ADAPT, ADAPT_K, AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, CROSSING, CROSSINGS, CVER, CX, DONE,
+                     EMPTY, FOLLOW, FRAME_T, FRAME_U, LARGE_BASE, LARGE_ON, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, MASK_LARGE, N_AIR,
+                     NXT, ONE_CLASS, PAIR_TESTS, PRV, R_SPLIT, RAD, RELINE, SLOT, SPLIT_AT, T0, THETA, THETA_K, TLAND)
 from .models import frame_line, line_ends
 from .prefetch import prefetch, prefetch_row
 from .queue import push
@@ -85,24 +96,47 @@ def set_grid_velocity(S):
     pf[FRAME_U], pf[FRAME_U + 1], pf[FRAME_U + 2] = s0 / n, s1 / n, s2 / n
 
 
+@njit(**INLINE)
+def large(S, i):
+    """Whether i is booked in the large cells (its size class)."""
+    return S.F[i, RAD] > S.pf[R_SPLIT]
+
+
+@njit(**INLINE)
+def cell_size(S, i, axis):
+    """The size along ``axis`` of the cells of i's class: a large cell is 2 x 2 x 2 small ones."""
+    return 2.0 * S.pf[CELL_X + axis] if large(S, i) else S.pf[CELL_X + axis]
+
+
 @njit(**FLAT)
 def place(S, i, t):
-    """Book particle i in the cell that holds its frame position at time t."""
+    """Find the cell (of its class) that holds particle i's frame position at time t."""
     F = S.F
     a, w = grid_line(S, i)
     for axis in range(3):
-        S.I[i, CX + axis] = np.int64(math.floor((a[axis] + w[axis] * (t - F[i, T0])) / S.pf[CELL_X + axis]))
+        S.I[i, CX + axis] = np.int64(math.floor((a[axis] + w[axis] * (t - F[i, T0])) / cell_size(S, i, axis)))
 
 
 @njit(**FLAT)
-def link(i, I, head, mask):
-    s = bucket(I[i, CX], I[i, CX + 1], I[i, CX + 2], mask)
+def link(i, I, head, mask, base):
+    s = base + bucket(I[i, CX], I[i, CX + 1], I[i, CX + 2], mask)
     I[i, SLOT] = s
     first = head[s]
     I[i, NXT], I[i, PRV] = first, EMPTY
     if first != EMPTY:
         I[first, PRV] = i
     head[s] = i
+
+
+@njit(**HOT)
+def book(S, i):
+    """Link i into the bucket list of its cell, in its class's table (``head`` holds the small cells'
+    table, then the large cells' from LARGE_BASE: one array, so the state bundle that every call
+    passes does not grow)."""
+    if large(S, i):
+        link(i, S.I, S.head, S.pi[MASK_LARGE], S.pi[LARGE_BASE])
+    else:
+        link(i, S.I, S.head, S.pi[MASK], 0)
 
 
 @njit(**FLAT)
@@ -124,7 +158,7 @@ def next_crossing(S, i, now):
     best, best_axis, best_dir = math.inf, 0, 0
     a, w = grid_line(S, i)
     for axis in range(3):
-        size = S.pf[CELL_X + axis]
+        size = cell_size(S, i, axis)
         if w[axis] > 0.0:
             dt, direction = ((I[i, CX + axis] + 1) * size - a[axis]) / w[axis], 1
         elif w[axis] < 0.0:
@@ -162,7 +196,7 @@ def grid_enter(S, i, now):
     """Book i (just anchored or relined at ``now``) in its cell and schedule its first crossing and the
     end of its line."""
     place(S, i, now)
-    link(i, S.I, S.head, S.pi[MASK])
+    book(S, i)
     schedule_crossing(S, i, now)
     schedule_reline(S, i)
 
@@ -183,25 +217,25 @@ CHAIN_FROM = 1 << 18
 
 
 @njit(**INLINE)
-def prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, head, mask):
+def prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, head, mask, base):
     """The bucket heads of every cell of a block (independent loads: all in flight at once)."""
     for x in range(lo0, hi0 + 1):
         for y in range(lo1, hi1 + 1):
             for z in range(lo2, hi2 + 1):
-                prefetch(head, bucket(x, y, z, mask))
+                prefetch(head, base + bucket(x, y, z, mask))
 
 
 @njit(**INLINE)
-def _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask):
+def _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask, base):
     """Start the misses of a gather's walk early: the bucket heads of every cell of the block, then, one
     level at a time, the I rows of the first CHAIN_PREFETCH links of every chain (each pass re-walks
     the levels the previous passes brought in). Reads nothing it writes; the walk itself is unchanged."""
-    prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, head, mask)
+    prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, head, mask, base)
     for level in range(CHAIN_PREFETCH):
         for x in range(lo0, hi0 + 1):
             for y in range(lo1, hi1 + 1):
                 for z in range(lo2, hi2 + 1):
-                    p = head[bucket(x, y, z, mask)]
+                    p = head[base + bucket(x, y, z, mask)]
                     for _ in range(level):
                         if p == EMPTY:
                             break
@@ -236,48 +270,112 @@ def cross(S, i, axis, direction):
         y += direction
     else:
         z += direction
-    lo0, hi0, lo1, hi1, lo2, hi2 = layer(x, y, z, axis, direction)  # the new layer's heads come in
-    prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, S.head, S.pi[MASK])  # while unlink and link miss
+    if not large(S, i):  # the new layer's heads come in while unlink and link miss
+        lo0, hi0, lo1, hi1, lo2, hi2 = layer(x, y, z, axis, direction)
+        prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, S.head, S.pi[MASK], 0)
     unlink(i, S.I, S.head)
     S.I[i, CX + axis] += direction
-    link(i, S.I, S.head, S.pi[MASK])
+    book(S, i)
+
+
+# Size classes pay where the pair tests dominate (measured, issue 18: dense 2e5 0.75x, dense 2e4 0.85x,
+# with 27 and 14 pair tests per crossing) and cost where they do not (2e4, 3 a crossing: 1.13x), so with
+# adaptive cells they come on above CLASSES_ON pair tests per crossing since the last rebuild and go
+# off below CLASSES_OFF (they halve the pair tests themselves: dense 2e4 7 a crossing with them).
+CLASSES_ON, CLASSES_OFF = 8.0, 4.0
 
 
 @njit(**FLAT)
-def rebook_all(S, now):
+def set_classes(S, tests_per_crossing):
+    """Size classes on while the cells are smaller than every contact needs (the scene has large bombs
+    and the cells are below ONE_CLASS) and, for adaptive cells, the pair tests outweigh the crossings;
+    off otherwise (a large bomb's block of small cells would cost more than the small cells save)."""
+    pf, pi = S.pf, S.pi
+    on = pf[SPLIT_AT] < math.inf and min(pf[CELL_X], pf[CELL_Y], pf[CELL_Z]) < pf[ONE_CLASS]
+    if on and pi[ADAPT]:
+        on = tests_per_crossing > (CLASSES_OFF if pi[LARGE_ON] else CLASSES_ON)
+    pf[R_SPLIT] = pf[SPLIT_AT] if on else math.inf
+    pi[LARGE_ON] = on
+
+
+@njit(**FLAT)
+def rebook_all(S, now, tests_per_crossing):
     """New frame reference time T = now: book every airborne bomb again and schedule its crossing."""
     I, air = S.I, S.air
     n = S.cnt[N_AIR]
     S.pf[FRAME_T] = now
     set_grid_velocity(S)
     for k in range(n):
-        S.head[I[air[k], SLOT]] = EMPTY
+        i = air[k]
+        S.head[I[i, SLOT]] = EMPTY
+    set_classes(S, tests_per_crossing)
     for k in range(n):
         i = air[k]
         place(S, i, now)
-        link(i, I, S.head, S.pi[MASK])
+        book(S, i)
         I[i, CVER] += 1
         schedule_crossing(S, i, now)
         schedule_reline(S, i)
 
 
 @njit(**FLAT)
-def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mask):
-    """Particles booked in the block of cells [lo, hi] (inclusive), other than c and not DONE;
-    ``newer_only``: only larger ids than c (each pair once when every particle gathers)."""
+def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mask, base, n):
+    """Append to ``cand[:n]`` the particles booked in the block of cells [lo, hi] (inclusive) of the
+    table of ``head`` from ``base``, other than c and not DONE; ``newer_only``: only larger ids than c (each pair once
+    when every particle gathers). Returns the new count."""
     if mask >= CHAIN_FROM - 1:
-        _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask)
-    n = 0
+        _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask, base)
     for x in range(lo0, hi0 + 1):
         for y in range(lo1, hi1 + 1):
             for z in range(lo2, hi2 + 1):
-                p = head[bucket(x, y, z, mask)]
+                p = head[base + bucket(x, y, z, mask)]
                 while p != EMPTY:
                     if (I[p, CX] == x and I[p, CX + 1] == y and I[p, CX + 2] == z and p != c and not I[p, DONE]
                             and (not newer_only or p > c)):
                         cand[n] = p
                         n += 1
                     p = I[p, NXT]
+    return n
+
+
+@njit(**HOT)
+def gather_neighbours(S, c, newer_only):
+    """Into ``S.cand``: c's possible partners, the bombs in the cells adjacent to its own. A small bomb's
+    are the small bombs of its 27 small cells and the large bombs of the 27 large cells around the
+    large cell that holds its small one; a large bomb's, the large bombs of its 27 large cells and the
+    small bombs of the 6 x 6 x 6 small cells they hold. Returns their count."""
+    I = S.I
+    x, y, z = I[c, CX], I[c, CX + 1], I[c, CX + 2]
+    if large(S, c):
+        n = gather_block(c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, I, S.head, S.cand,
+                         S.pi[MASK_LARGE], S.pi[LARGE_BASE], 0)
+        return gather_block(c, 2 * x - 2, 2 * x + 3, 2 * y - 2, 2 * y + 3, 2 * z - 2, 2 * z + 3, newer_only, I, S.head,
+                            S.cand, S.pi[MASK], 0, n)
+    n = gather_block(c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, I, S.head, S.cand, S.pi[MASK], 0, 0)
+    if S.pi[LARGE_ON]:
+        x, y, z = x >> 1, y >> 1, z >> 1  # floor(x / 2): the large cell
+        n = gather_block(c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, I, S.head, S.cand,
+                         S.pi[MASK_LARGE], S.pi[LARGE_BASE], n)
+    return n
+
+
+@njit(**HOT)
+def gather_new_layer(S, c, axis, direction):
+    """Into ``S.cand``: the bombs that became adjacent to c when it crossed into its cell along
+    ``axis`` (the far layer of its new block; for a small bomb whose large cell changed with it, the
+    large bombs of that cell's far layer too). Returns their count."""
+    I = S.I
+    x, y, z = I[c, CX], I[c, CX + 1], I[c, CX + 2]
+    lo0, hi0, lo1, hi1, lo2, hi2 = layer(x, y, z, axis, direction)
+    if large(S, c):
+        n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, I, S.head, S.cand, S.pi[MASK_LARGE], S.pi[LARGE_BASE], 0)
+        return gather_block(c, 2 * lo0, 2 * hi0 + 1, 2 * lo1, 2 * hi1 + 1, 2 * lo2, 2 * hi2 + 1, False, I, S.head,
+                            S.cand, S.pi[MASK], 0, n)
+    n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, I, S.head, S.cand, S.pi[MASK], 0, 0)
+    now = I[c, CX + axis]
+    if S.pi[LARGE_ON] and (now >> 1) != ((now - direction) >> 1):
+        lo0, hi0, lo1, hi1, lo2, hi2 = layer(x >> 1, y >> 1, z >> 1, axis, direction)
+        n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, I, S.head, S.cand, S.pi[MASK_LARGE], S.pi[LARGE_BASE], n)
     return n
 
 

@@ -22,7 +22,8 @@ Cell size (cells): ``cell_size`` fixes it (cubic); by default it starts at ``CEL
 bomb may stray from its cells' line before an envelope event relines it, cells.py), and adapts at each frame rebuild to the crossings and pair tests counted
 since the last one (cells.adapt_cells: fewer crossings or fewer pair tests, whichever costs more; tall
 cells where bombs cross z faces more often), within ``[1 + CELL_MARGIN, CELL_MAX_FACTOR]`` times the
-reach (the margin keeps contacts clear of rounding in crossing times); a dense burst
+reach (the margin keeps contacts clear of rounding in crossing times; with size classes, cells.py, the
+lower bound is the largest small diameter, or half the reach if larger); a dense burst
 triggers a rebuild early (cells.too_coarse). Frame reference time: rebuilt every ``reframe_interval``
 s (default ``sqrt(3 cell_z / g)``, following cell_z, which balances the rebuild cost against the extra
 crossings of an aging frame, see loop.py). The grid's velocity in that frame: ``grid_velocity`` fixes
@@ -64,6 +65,7 @@ AUTO_CELLS_AIRBORNE = 12_000  # "auto": the cells' break-even peak of bombs in t
 CELL_FACTOR = 2.0
 CELL_MARGIN = 1e-3
 CELL_MAX_FACTOR = 8.0  # adaptive cells (cells.adapt_cells) stay within [reach (1 + CELL_MARGIN), this x reach]
+SPLIT = 0.75  # size classes: bombs over this fraction of the largest diameter use the large cells (cells.py)
 SKIN_FACTOR = 0.25  # drag with cells: the skin, times d_max (cells and the envelope events, see cells.py)
 HEAP_ROWS = 4  # initial heap slots per particle (it grows while running, see queue.py)
 
@@ -118,15 +120,27 @@ class CompiledEngine:
         self.skin = 0.0 if config.air is None else SKIN_FACTOR * d_max
         self.adapt_k = K_PARABOLA if config.air is None else K_DRAG  # the cells' cost ratio (cells.py)
         reach = d_max + 2.0 * self.skin
-        floor = reach * (1.0 + CELL_MARGIN)
+        # size classes (cells.py): small cells need only cover the small bombs' contacts, the large
+        # cells (twice the size) every contact of a large bomb
+        radius = 0.5 * initial.diameter  # as the engine's F[:, RAD]
+        self.r_split = 0.5 * SPLIT * d_max
+        small = radius[radius <= self.r_split]
+        self.one_class = reach * (1.0 + CELL_MARGIN)  # cells of this size or more need no classes
+        if len(small) == 0 or len(small) == n:
+            self.r_split = math.inf  # one class: every bomb in the small cells, which cover every contact
+            floor = self.one_class
+        else:
+            floor = max(2.0 * float(small.max()) + 2.0 * self.skin, 0.5 * reach) * (1.0 + CELL_MARGIN)
         self.adaptive = cell_size is None
         self.cell_bounds = (floor, CELL_MAX_FACTOR * reach)
         if cell_size is None:
             cell_size = CELL_FACTOR * reach
         if not cell_size >= floor:
-            skin = f" plus twice the drag skin ({self.skin!r} m)" if self.skin else ""
-            raise ValueError(f"cell_size must be >= the largest diameter{skin} times {1 + CELL_MARGIN} "
-                             f"({floor!r} m), got {cell_size!r}")
+            skin = " plus twice the drag skin" if self.skin else ""
+            what = ("the largest diameter" if self.r_split == math.inf else
+                    f"the largest diameter up to {SPLIT} of the largest, or half the largest,")
+            raise ValueError(f"cell_size must be >= {what}{skin} times {1 + CELL_MARGIN} ({floor!r} m), "
+                             f"got {cell_size!r}")
         self.cell_size = float(cell_size)
         if grid_velocity is not None:
             grid_velocity = tuple(float(u) for u in grid_velocity)
@@ -244,7 +258,7 @@ class CompiledEngine:
                          cells=cells, max_events=self.max_events, theta=self.reframe_interval,
                          cell_size=self.cell_size, cell_bounds=self.cell_bounds, theta_k=self.theta_k,
                          adaptive=self.adaptive, adapt_k=self.adapt_k, grid_velocity=self.grid_velocity,
-                         members=self._members, mstart=self._mstart)
+                         r_split=self.r_split, one_class=self.one_class, members=self._members, mstart=self._mstart)
 
     def _sync(self, S: State) -> None:
         """The engine's counters and flight model as the loop left them."""
@@ -258,6 +272,7 @@ class CompiledEngine:
             "duplicates": int(cnt[L.DUPLICATES]), "heap_capacity": int(S.h.shape[0]), "purged": int(cnt[L.PURGED]),
             "cell_size_last": S.pf[L.CELL_X:L.CELL_Z + 1].tolist(),  # (x, y, z) in m, adaptive cells
             "axis_crossings": cnt[L.AXIS_CROSSINGS:L.AXIS_CROSSINGS + 3].tolist(),
+            "size_classes": bool(S.pi[L.LARGE_ON]),  # on when the loop stopped (cells.set_classes)
         }
 
     @property

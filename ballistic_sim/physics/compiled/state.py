@@ -31,7 +31,7 @@ class State(NamedTuple):
     qsize: np.ndarray
     members: np.ndarray  # particle ids in burst order, and where each burst starts in it
     mstart: np.ndarray
-    head: np.ndarray  # cells: first particle of each hash bucket
+    head: np.ndarray  # cells: first particle of each hash bucket, small cells' table then large cells' (cells.py)
     air: np.ndarray  # the airborne particles (each one's place: I[:, AIRPOS])
     FA: np.ndarray  # all pairs: the airborne anchors, column-wise (layout.FA_ROWS)
     cand: np.ndarray  # cells: candidate buffer
@@ -50,10 +50,12 @@ def table_size(n: int) -> int:
 
 def new_state(initial, config, flight, *, capacity: int, origin: float, cells: bool, max_events: int, theta: float,
               cell_size: float, cell_bounds: tuple[float, float], theta_k: float, adaptive: bool, adapt_k: float,
-              members: np.ndarray, mstart: np.ndarray, grid_velocity: tuple[float, float, float] | None = None) -> State:
+              members: np.ndarray, mstart: np.ndarray, grid_velocity: tuple[float, float, float] | None = None,
+              r_split: float = np.inf, one_class: float = 0.0) -> State:
     """The state before the first burst, with a heap of ``capacity`` rows; ``flight``: the run's compiled
     flight model (models.FLIGHT); ``grid_velocity``: the cells' fixed velocity (None: they follow the
-    plume, cells.set_grid_velocity)."""
+    plume, cells.set_grid_velocity); ``r_split``: bombs of a larger radius use the large cells while the
+    cells are smaller than ``one_class`` (cells.set_classes)."""
     n, n_bursts = len(initial), len(initial.burst_times)
     F = np.empty((n, L.F_COLUMNS))
     F[:, L.T0] = 0.0
@@ -64,7 +66,8 @@ def new_state(initial, config, flight, *, capacity: int, origin: float, cells: b
     F[:, L.TLAND] = np.inf
     I = np.zeros((n, L.I_COLUMNS), dtype=np.int64)
     I[:, [L.PARTNER, L.NXT, L.PRV, L.SLOT]] = L.EMPTY
-    buckets = table_size(n) if cells else 1
+    n_large = int(np.count_nonzero(0.5 * initial.diameter > r_split)) if cells else 0  # as F[:, RAD] below
+    buckets, buckets_large = (table_size(n - n_large), table_size(n_large) if n_large else 1) if cells else (1, 1)
     bursts = np.zeros((n_bursts, 8))  # rows (t, BURST, b, -1, 0, 0, 0, 0), as the reference engine's tuples
     bursts[:, 0] = [float(t) - origin for t in initial.burst_times]  # increasing: already a heap
     bursts[:, 1] = L.BURST
@@ -77,14 +80,17 @@ def new_state(initial, config, flight, *, capacity: int, origin: float, cells: b
     pf[[L.CELL_MIN, L.CELL_MAX, L.THETA_K, L.ADAPT_K]] = (*cell_bounds, theta_k, adapt_k)
     pf[L.HORIZON] = np.inf
     pf[L.FRAME_U:L.FRAME_U + 3] = grid_velocity or 0.0
+    on = n_large > 0 and cell_size < one_class
+    pf[[L.R_SPLIT, L.SPLIT_AT, L.ONE_CLASS]] = (r_split if on else np.inf, r_split, one_class)
     pi = np.zeros(L.PI_SIZE, dtype=np.int64)
-    pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK, L.ADAPT, L.FOLLOW]] = (
-        int(config.collisions), int(cells), max_events, buckets - 1, int(adaptive), int(grid_velocity is None))
+    pi[[L.COLLISIONS_ON, L.CELLS, L.MAX_EVENTS, L.MASK, L.ADAPT, L.FOLLOW, L.MASK_LARGE, L.LARGE_ON, L.LARGE_BASE]] = (
+        int(config.collisions), int(cells), max_events, buckets - 1, int(adaptive), int(grid_velocity is None),
+        buckets_large - 1, int(on), buckets)
     n_rows, n_log = max(16, n // 4), 3 * n + n_bursts + 16
     return State(
         flight=flight, ground=config.ground, F=F, I=I, pf=pf, pi=pi, cnt=np.zeros(L.N_COUNTERS, dtype=np.int64),
         h=h, hk=hk, qsize=qsize, members=members, mstart=mstart,
-        head=np.full(buckets, L.EMPTY, dtype=np.int64), air=np.zeros(n, np.int64),
+        head=np.full(buckets + buckets_large, L.EMPTY, dtype=np.int64), air=np.zeros(n, np.int64),
         FA=np.zeros((L.FA_ROWS, n if config.collisions and not cells else 0)), cand=np.zeros(n, np.int64),
         land=np.full((n, L.LAND_COLUMNS), np.nan),
         rows=np.empty((n_rows, L.ROW_COLUMNS)), pairs=np.empty((n_rows, 2), dtype=np.int64),
