@@ -5,7 +5,9 @@ Not a valid run below the floor: a pair whose contact distance exceeds the cell 
 (the events differ: the counts printed say by how much), so this measures only what smaller cells
 would save in crossings and pair tests, an upper bound on what a hierarchy of cells could gain.
 ``CELL_MARGIN`` is the engine's margin above the largest diameter (1e-3); -0.45 puts the floor at
-0.55 of it. One process per scene, the margins alternated, CPU seconds of ``run()`` alone.
+0.55 of it. One process per scene, the margins alternated, CPU seconds of ``run()`` alone. Measured on
+57c74d6, before the size classes: since them the margin lowers the classes' floor as well, so on a later
+tree this no longer measures the single grid's ceiling.
 
     .venv/bin/python benchmarks/results/cells_floor.py 2000x10 0.001,-0.25,-0.45,0.001,-0.25,-0.45
     .venv/bin/python benchmarks/results/cells_floor.py 2000x100 -0.45,0.001

@@ -278,7 +278,7 @@ def cross(S, i, axis, direction):
     book(S, i)
 
 
-# Size classes pay where the pair tests dominate (measured, issue 18: dense 2e5 0.75x, dense 2e4 0.85x,
+# Size classes pay where the pair tests dominate (measured, issue 18: dense 2e5 0.80x, dense 2e4 0.85x,
 # with 27 and 14 pair tests per crossing) and cost where they do not (2e4, 3 a crossing: 1.13x), so with
 # adaptive cells they come on above CLASSES_ON pair tests per crossing since the last rebuild and go
 # off below CLASSES_OFF (they halve the pair tests themselves: dense 2e4 7 a crossing with them).
@@ -306,8 +306,7 @@ def rebook_all(S, now, tests_per_crossing):
     S.pf[FRAME_T] = now
     set_grid_velocity(S)
     for k in range(n):
-        i = air[k]
-        S.head[I[i, SLOT]] = EMPTY
+        S.head[I[air[k], SLOT]] = EMPTY  # either table: SLOT is the index in head
     set_classes(S, tests_per_crossing)
     for k in range(n):
         i = air[k]
@@ -339,23 +338,39 @@ def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mas
 
 
 @njit(**HOT)
+def gather_small(S, c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, n):
+    """``gather_block`` over a block of the small cells' table."""
+    return gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, S.I, S.head, S.cand, S.pi[MASK], 0, n)
+
+
+@njit(**HOT)
+def gather_large(S, c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, n):
+    """``gather_block`` over a block of the large cells' table."""
+    return gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, S.I, S.head, S.cand, S.pi[MASK_LARGE],
+                        S.pi[LARGE_BASE], n)
+
+
+@njit(**HOT)
+def gather_for_large(S, c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only):
+    """A large bomb's candidates over a block of large cells: the large bombs booked there, and the small
+    bombs of the small cells the block holds (2 x 2 x 2 each). Returns their count."""
+    n = gather_large(S, c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, 0)
+    return gather_small(S, c, 2 * lo0, 2 * hi0 + 1, 2 * lo1, 2 * hi1 + 1, 2 * lo2, 2 * hi2 + 1, newer_only, n)
+
+
+@njit(**HOT)
 def gather_neighbours(S, c, newer_only):
     """Into ``S.cand``: c's possible partners, the bombs in the cells adjacent to its own. A small bomb's
     are the small bombs of its 27 small cells and the large bombs of the 27 large cells around the
     large cell that holds its small one; a large bomb's, the large bombs of its 27 large cells and the
     small bombs of the 6 x 6 x 6 small cells they hold. Returns their count."""
-    I = S.I
-    x, y, z = I[c, CX], I[c, CX + 1], I[c, CX + 2]
+    x, y, z = S.I[c, CX], S.I[c, CX + 1], S.I[c, CX + 2]
     if large(S, c):
-        n = gather_block(c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, I, S.head, S.cand,
-                         S.pi[MASK_LARGE], S.pi[LARGE_BASE], 0)
-        return gather_block(c, 2 * x - 2, 2 * x + 3, 2 * y - 2, 2 * y + 3, 2 * z - 2, 2 * z + 3, newer_only, I, S.head,
-                            S.cand, S.pi[MASK], 0, n)
-    n = gather_block(c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, I, S.head, S.cand, S.pi[MASK], 0, 0)
+        return gather_for_large(S, c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only)
+    n = gather_small(S, c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, 0)
     if S.pi[LARGE_ON]:
         x, y, z = x >> 1, y >> 1, z >> 1  # floor(x / 2): the large cell
-        n = gather_block(c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, I, S.head, S.cand,
-                         S.pi[MASK_LARGE], S.pi[LARGE_BASE], n)
+        n = gather_large(S, c, x - 1, x + 1, y - 1, y + 1, z - 1, z + 1, newer_only, n)
     return n
 
 
@@ -364,18 +379,15 @@ def gather_new_layer(S, c, axis, direction):
     """Into ``S.cand``: the bombs that became adjacent to c when it crossed into its cell along
     ``axis`` (the far layer of its new block; for a small bomb whose large cell changed with it, the
     large bombs of that cell's far layer too). Returns their count."""
-    I = S.I
-    x, y, z = I[c, CX], I[c, CX + 1], I[c, CX + 2]
+    x, y, z = S.I[c, CX], S.I[c, CX + 1], S.I[c, CX + 2]
     lo0, hi0, lo1, hi1, lo2, hi2 = layer(x, y, z, axis, direction)
     if large(S, c):
-        n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, I, S.head, S.cand, S.pi[MASK_LARGE], S.pi[LARGE_BASE], 0)
-        return gather_block(c, 2 * lo0, 2 * hi0 + 1, 2 * lo1, 2 * hi1 + 1, 2 * lo2, 2 * hi2 + 1, False, I, S.head,
-                            S.cand, S.pi[MASK], 0, n)
-    n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, I, S.head, S.cand, S.pi[MASK], 0, 0)
-    now = I[c, CX + axis]
+        return gather_for_large(S, c, lo0, hi0, lo1, hi1, lo2, hi2, False)
+    n = gather_small(S, c, lo0, hi0, lo1, hi1, lo2, hi2, False, 0)
+    now = S.I[c, CX + axis]
     if S.pi[LARGE_ON] and (now >> 1) != ((now - direction) >> 1):
         lo0, hi0, lo1, hi1, lo2, hi2 = layer(x >> 1, y >> 1, z >> 1, axis, direction)
-        n = gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, False, I, S.head, S.cand, S.pi[MASK_LARGE], S.pi[LARGE_BASE], n)
+        n = gather_large(S, c, lo0, hi0, lo1, hi1, lo2, hi2, False, n)
     return n
 
 

@@ -23,19 +23,18 @@ I_COLUMNS = 13
 # float parameters (pf): restitution, collapse guard, clock origin, frame rebuild interval, frame
 # reference time, cell sizes, adaptive cells (cells.adapt_cells): bounds of the cell size and
 # THETA / sqrt(cell size) (0: THETA fixed); HORIZON: the loop pauses before an event after it (engine
-# clock; inf: run to the end); size classes (cells.py): R_SPLIT: bombs of a larger radius are booked in the
-# large cells (inf: none is; set at each rebuild), SPLIT_AT: the scene's split (inf: one class), ONE_CLASS:
-# the cell size from which every contact fits the small cells (the classes are off); FRAME_U: the grid's velocity in the flight model's frame (3 floats,
-# cells.grid_line). Gravity and the ground are the flight model's and the ground's own
-# (state.State.flight, .ground).
+# clock; inf: run to the end); size classes (cells.py): R_SPLIT: bombs of a larger radius are booked in
+# the large cells (inf: none is; set at each rebuild), SPLIT_AT: the scene's split (inf: one class),
+# ONE_CLASS: the cell size from which every contact fits the small cells (the classes are off); FRAME_U:
+# the grid's velocity in the flight model's frame (3 floats, cells.grid_line). Gravity and the ground are
+# the flight model's and the ground's own (state.State.flight, .ground).
 (RESTITUTION, ELASTIC_BELOW, ORIGIN, THETA, FRAME_T, CELL_X, CELL_Y, CELL_Z, CELL_MIN, CELL_MAX, THETA_K, ADAPT_K,
  HORIZON, R_SPLIT, SPLIT_AT, ONE_CLASS, FRAME_U) = range(17)
 PF_SIZE = FRAME_U + 3
 # integer parameters (pi): ADAPT: resize the cells at each rebuild; FOLLOW: move the grid with the plume
 # (FRAME_U: the airborne bombs' mean frame velocity, set at each rebuild; else FRAME_U stays as given);
 # MASK, MASK_LARGE: bucket masks of the small and the large cells' tables (the large one from LARGE_BASE
-# in the same array); LARGE_ON: the classes are on
-# (some bomb is large, R_SPLIT < inf)
+# in the same array); LARGE_ON: the classes are on (some bomb is large, R_SPLIT < inf)
 COLLISIONS_ON, CELLS, MAX_EVENTS, MASK, ADAPT, FOLLOW, MASK_LARGE, LARGE_ON, LARGE_BASE = range(9)
 PI_SIZE = 9
 # counters (cnt)
