@@ -151,7 +151,9 @@ def unlink(i, I, head):
     I[i, SLOT] = EMPTY
 
 
-@njit(**FLAT)
+# The crossing's steps (next_crossing, schedule_crossing, cross) are HOT, not left to LLVM's inliner:
+# measured, issue 18: dense 2e5 0.88x (benchmarks/results/rows_space_order.txt)
+@njit(**HOT)
 def next_crossing(S, i, now):
     """(time, axis, direction) of particle i's next cell-face crossing; time inf if it never crosses."""
     F, I = S.F, S.I
@@ -173,7 +175,7 @@ def next_crossing(S, i, now):
     return best, best_axis, best_dir
 
 
-@njit(**FLAT)
+@njit(**HOT)
 def schedule_crossing(S, i, now):
     t, axis, direction = next_crossing(S, i, now)
     if t < S.F[i, TLAND]:
@@ -259,7 +261,7 @@ def layer(x, y, z, axis, direction):
     return lo0, hi0, lo1, hi1, lo2, hi2
 
 
-@njit(**FLAT)
+@njit(**HOT)
 def cross(S, i, axis, direction):
     """Move i's booking one cell along ``axis`` (its crossing event)."""
     S.cnt[AXIS_CROSSINGS + axis] += 1

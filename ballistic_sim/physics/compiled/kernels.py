@@ -27,7 +27,10 @@ INLINE = dict(JIT, inline="always")  # small hot helpers: no call overhead, no r
 FLAT = dict(JIT, _nrt=False)
 # FLAT functions compiled into each caller: the hot path of a cell crossing, which would otherwise pass
 # the whole state bundle (numba passes a tuple as its ~160 flattened fields) at every step (measured:
-# the cells mode 5-12% slower than with positional arrays, 15% faster inlined).
+# the cells mode 5-12% slower than with positional arrays, 15% faster inlined). A FLAT function that takes
+# the bundle is inlined or not by LLVM's own threshold, which the bundle's size moves: two more arrays in
+# state.State once made cells.cross a real call and a crossing's relink 5x dearer (issue 18,
+# benchmarks/results/rows_space_order.txt), so profile (benchmarks/profile_cells.py) after changing it.
 HOT = dict(FLAT, inline="always")
 
 
