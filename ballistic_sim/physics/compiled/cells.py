@@ -152,7 +152,7 @@ def unlink(i, I, head):
 
 
 # The crossing's steps (next_crossing, schedule_crossing, cross) are HOT, not left to LLVM's inliner:
-# measured, issue 18: dense 2e5 0.88x (benchmarks/results/rows_space_order.txt)
+# measured, issue 18: dense 2e5 0.83-1.00x run by run (benchmarks/results/rows_space_order.txt)
 @njit(**HOT)
 def next_crossing(S, i, now):
     """(time, axis, direction) of particle i's next cell-face crossing; time inf if it never crosses."""
