@@ -1,9 +1,9 @@
-"""Cost per event against N, this checkout against another revision, in one invocation.
+"""Cost per event against N, this checkout against other revisions, in one invocation.
 
 Each run is a fresh process (``--worker``) that times ``CompiledEngine.run()`` alone (after a warm-up
-on a tiny scene, so no compilation is timed). The baseline revision is exported with ``git archive``
-to a temporary folder and run from there (its own numba cache: its first run compiles). Runs
-alternate baseline/current, so that a noisy, shared machine affects both alike; each figure is the
+on a tiny scene, so no compilation is timed). Each baseline revision (``--baseline A,B``: several) is
+exported with ``git archive`` to a temporary folder and run from there (its own numba cache: its first
+run compiles). Runs alternate baselines/current, so that a noisy, shared machine affects both alike; each figure is the
 median of ``--repeat`` runs (each the fastest of ``--inner`` runs in its process); ``cpu`` is the
 process's CPU time for the run, which a loaded machine disturbs less than the wall time. Memory: the
 run's peak resident set above the process's size before it (ru_maxrss), and the peak of numpy's
@@ -12,6 +12,7 @@ overstates buffers grown that way).
 
     .venv/bin/python benchmarks/cells_scaling.py --baseline HEAD~3 --scene 20x100 --scene 2000x10
     .venv/bin/python benchmarks/cells_scaling.py --baseline none --scene 2000x100 --repeat 1   # current only
+    .venv/bin/python benchmarks/cells_scaling.py --baseline main,HEAD~1 --scene 2000x10 --repeat 5   # three trees
     .venv/bin/python benchmarks/cells_scaling.py --baseline main --mode none --scene 20x100 --repeat 9 --inner 20
     /usr/bin/time -v .venv/bin/python benchmarks/cells_scaling.py --worker 2000x1000 --segment 1   # 2e6, in segments
 
@@ -98,6 +99,7 @@ def run_one(src: Path, per_burst: int, bursts: int, mode: str, timeout: float, i
 def export(rev: str, into: Path) -> Path:
     archive = subprocess.run(["git", "archive", rev, "ballistic_sim", "config"], cwd=ROOT, capture_output=True,
                              check=True).stdout
+    into.mkdir(parents=True, exist_ok=True)
     subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
     return into
 
@@ -105,7 +107,7 @@ def export(rev: str, into: Path) -> Path:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--worker", metavar="PxB", help=argparse.SUPPRESS)
-    ap.add_argument("--baseline", default="HEAD", help="git revision to compare against, or 'none'")
+    ap.add_argument("--baseline", default="HEAD", help="git revisions to compare against (comma-separated), or 'none'")
     ap.add_argument("--scene", action="append", metavar="PxB", help="bombs per burst x bursts (repeatable)")
     ap.add_argument("--mode", default="cells", choices=("cells", "none"))
     ap.add_argument("--repeat", type=int, default=3)
@@ -123,7 +125,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         sources = {"current": ROOT}
         if args.baseline != "none":
-            sources = {f"baseline ({args.baseline})": export(args.baseline, Path(tmp)), **sources}
+            revs = args.baseline.split(",")
+            sources = {**{f"baseline ({rev})": export(rev, Path(tmp) / str(k)) for k, rev in enumerate(revs)}, **sources}
         results = []
         for spec in scenes:
             p, b = map(int, spec.split("x"))
