@@ -28,6 +28,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,10 +89,13 @@ def run_through(engine, segment: float) -> None:
         horizon += segment
 
 
-def run_one(src: Path, per_burst: int, bursts: int, mode: str, timeout: float, inner: int = 1) -> dict:
+def run_one(src: Path, per_burst: int, bursts: int, mode: str, timeout: float, inner: int = 1,
+            cpu: int | None = None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", f"{per_burst}x{bursts}", "--mode", mode,
            "--inner", str(inner)]
+    if cpu is not None:
+        cmd = ["taskset", "-c", str(cpu), *cmd]
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout, check=True, cwd=src)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -116,6 +120,9 @@ def main() -> None:
     ap.add_argument("--segment", type=float, default=0.0, metavar="S",
                     help="run in segments of S s of sim time, each dropped once run (worker only; 0: one run())")
     ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per run")
+    ap.add_argument("--side-by-side", action="store_true",
+                    help="run the trees at the same time, each pinned to its own core (at most one tree a core): "
+                         "both see the machine's same state, but share its L3 and memory bandwidth")
     args = ap.parse_args()
     if args.worker:
         p, b = map(int, args.worker.split("x"))
@@ -131,7 +138,14 @@ def main() -> None:
         for spec in scenes:
             p, b = map(int, spec.split("x"))
             runs = {name: [] for name in sources}
-            for _ in range(args.repeat):
+            for k in range(args.repeat):
+                if args.side_by_side:  # all at once, a core each (swapped every repeat): one machine state
+                    with ThreadPoolExecutor(len(sources)) as pool:
+                        futures = {name: pool.submit(run_one, src, p, b, args.mode, args.timeout, args.inner,
+                                                     (j + k) % len(sources)) for j, (name, src) in enumerate(sources.items())}
+                    for name, f in futures.items():
+                        runs[name].append(f.result())
+                    continue
                 for name, src in sources.items():
                     runs[name].append(run_one(src, p, b, args.mode, args.timeout, args.inner))
             for name, rs in runs.items():

@@ -15,7 +15,7 @@ from ballistic_sim.physics.flight.parabola import contact_times
 from ballistic_sim.physics.compiled.kernels import dot3
 from ballistic_sim.physics.compiled.parabola import contact_time
 from ballistic_sim.physics.engine import CollisionEvent, Engine, EngineConfig, EventStormError
-from ballistic_sim.physics.sampling import sample
+from ballistic_sim.physics.sampling import InitialState, sample
 from ballistic_sim.physics.scene import apply_overrides, default_scene, load_scene
 from ballistic_sim.physics.simulate import simulate
 
@@ -303,6 +303,30 @@ def test_heap_growth_and_overflow_retry(mode, monkeypatch):
     engine = CompiledEngine(initial, config, mode)
     assert [_event_key(e) for e in engine.events()] == ref
     assert engine.counters["heap_capacity"] > len(initial.burst_times) + 16
+
+
+@pytest.mark.parametrize("segment", [0.0, 0.002])
+def test_bombs_beyond_the_cells_coordinates_run_with_all_pairs(segment):
+    """Tenth-of-a-millimetre bombs 500 km out are 5e9 cells of their size from the origin, more than the
+    cells' int32 coordinates hold: the run starts again with all pairs, the same events (in segments
+    too: the events handed out before are caught up unseen)."""
+    x = 5e5
+    initial = InitialState(burst_times=np.array([0.0]), burst=np.zeros(3, int),
+                           position=np.array([[x, 0.0, 10.0], [x + 0.01, 0.0, 10.0], [0.0, 0.0, 10.0]]),
+                           velocity=np.array([[1.0, 0.0, 10.0], [-1.0, 0.0, 10.0], [0.0, 0.0, 10.0]]),
+                           diameter=np.full(3, 1e-4), density=np.full(3, 2500.0))
+    config = EngineConfig()
+    ref = [_event_key(e) for e in Engine(initial, config).events()]
+    assert any(isinstance(e, CollisionEvent) for e in Engine(initial, config).events())
+    engine = CompiledEngine(initial, config, "cells")
+    if segment:
+        horizon = 0.0
+        while not engine.advance(horizon).done:
+            horizon += segment
+        assert engine.counters["processed"] == len(ref)
+    else:
+        assert [_event_key(e) for e in engine.events()] == ref
+    assert engine.broadphase == "none" and engine.counters["crossings"] == 0
 
 
 def test_collision_events_rebuilt_from_rows():

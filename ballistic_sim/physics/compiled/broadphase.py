@@ -21,7 +21,6 @@ from .kernels import FLAT, HOT
 from .layout import (ADAPT, AIRPOS, CELLS, COLLISION, COLLISIONS_ON, CROSSINGS, DONE, F_FIELDS, HIT_T,
                      MARK_CROSSINGS, MARK_TESTS, N_AIR, PAIR_TESTS, PARTNER, RAD, REBUILDS, T0, TLAND, VER)
 from .models import advance, contact_possible, contact_time
-from .prefetch import prefetch_row
 from .queue import push
 from .state import anchor, mirrored_anchor
 
@@ -64,29 +63,13 @@ def air_sync(S, i):
 
 
 # -- pair tests -------------------------------------------------------------------------------------------
-PIPELINE = 6  # candidates whose rows are in flight ahead of the one being tested (issue 18)
-
-
-@njit(**HOT)
-def prefetch_candidate(F, I, p):
-    """The lines a pair test reads of candidate p: its F row (80 B: its first and last field, so both
-    lines when it straddles two) and its PARTNER and VER (the gather read its cell columns already)."""
-    prefetch_row(F, p, T0)
-    prefetch_row(F, p, TLAND)
-    prefetch_row(I, p, VER)
-
-
 @njit(**HOT)
 def test_candidates(S, c, n_cand, now):
     """Schedule c's next contact with each candidate if it comes before both landings (and not before
     ``now``: a root found late, at a crossing, that lies in the past was scheduled when it was found
     first). A pair still anchored at its own mutual contact is never re-tested (phantom repeat)."""
     F, I, flight, cand = S.F, S.I, S.flight, S.cand
-    for k in range(min(n_cand, PIPELINE)):
-        prefetch_candidate(F, I, cand[k])
-    for k in range(n_cand):
-        if k + PIPELINE < n_cand:  # while testing k, the rows of candidate k + PIPELINE come in
-            prefetch_candidate(F, I, cand[k + PIPELINE])
+    for k in range(n_cand):  # their rows are in flight since the gather found them (cells.gather_block)
         p = cand[k]
         if I[c, PARTNER] == p and I[p, PARTNER] == c:
             continue

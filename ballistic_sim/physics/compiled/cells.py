@@ -46,9 +46,9 @@ import numpy as np
 from numba import njit
 
 from .kernels import FLAT, HOT, INLINE
-from .layout import (ADAPT, ADAPT_K, AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_X, CELL_Y, CELL_Z, CROSSING, CROSSINGS, CVER, CX, DONE,
+from .layout import (ADAPT, ADAPT_K, AXIS_CROSSINGS, CELL_MAX, CELL_MIN, CELL_RANGE, CELL_X, CELL_Y, CELL_Z, CROSSING, CROSSINGS, CVER, CX, DONE,
                      EMPTY, FOLLOW, FRAME_T, FRAME_U, LARGE_BASE, LARGE_ON, MARK_AXIS, MARK_CROSSINGS, MARK_TESTS, MASK, MASK_LARGE, N_AIR,
-                     NXT, ONE_CLASS, PAIR_TESTS, PRV, R_SPLIT, RAD, RELINE, SLOT, SPLIT_AT, T0, THETA, THETA_K, TLAND)
+                     NXT, OFF_GRID, ONE_CLASS, PAIR_TESTS, PRV, R_SPLIT, RAD, RELINE, SLOT, SPLIT_AT, T0, THETA, THETA_K, TLAND)
 from .models import frame_line, line_ends
 from .prefetch import prefetch, prefetch_row
 from .queue import push
@@ -114,7 +114,11 @@ def place(S, i, t):
     F = S.F
     a, w = grid_line(S, i)
     for axis in range(3):
-        S.I[i, CX + axis] = np.int64(math.floor((a[axis] + w[axis] * (t - F[i, T0])) / cell_size(S, i, axis)))
+        c = math.floor((a[axis] + w[axis] * (t - F[i, T0])) / cell_size(S, i, axis))
+        if not abs(c) < CELL_RANGE:  # beyond what I's int32 columns hold (or not finite): the loop stops
+            S.cnt[OFF_GRID] += 1
+            c = 0.0
+        S.I[i, CX + axis] = np.int64(c)
 
 
 @njit(**FLAT)
@@ -243,8 +247,7 @@ def _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask, base):
                             break
                         p = I[p, NXT]
                     if p != EMPTY:
-                        prefetch_row(I, p, CX)  # CX..NXT and DONE: the columns the walk reads
-                        prefetch_row(I, p, DONE)
+                        prefetch_row(I, p, 0)  # its row: one line (layout.I_COLUMNS)
 
 
 @njit(**INLINE)
@@ -272,7 +275,10 @@ def cross(S, i, axis, direction):
         y += direction
     else:
         z += direction
-    if not large(S, i):  # the new layer's heads come in while unlink and link miss
+    if large(S, i):  # the new cell's head (link reads it) and, small, the new layer's come in meanwhile
+        prefetch(S.head, S.pi[LARGE_BASE] + bucket(x, y, z, S.pi[MASK_LARGE]))
+    else:
+        prefetch(S.head, bucket(x, y, z, S.pi[MASK]))
         lo0, hi0, lo1, hi1, lo2, hi2 = layer(x, y, z, axis, direction)
         prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, S.head, S.pi[MASK], 0)
     unlink(i, S.I, S.head)
@@ -320,10 +326,11 @@ def rebook_all(S, now, tests_per_crossing):
 
 
 @njit(**FLAT)
-def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mask, base, n):
+def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, F, I, head, cand, mask, base, n):
     """Append to ``cand[:n]`` the particles booked in the block of cells [lo, hi] (inclusive) of the
     table of ``head`` from ``base``, other than c and not DONE; ``newer_only``: only larger ids than c (each pair once
-    when every particle gathers). Returns the new count."""
+    when every particle gathers). Returns the new count. Each candidate's F row (what its pair test
+    reads) is prefetched as it is found, so its misses overlap the rest of the walk."""
     if mask >= CHAIN_FROM - 1:
         _prefetch_chains(lo0, hi0, lo1, hi1, lo2, hi2, I, head, mask, base)
     for x in range(lo0, hi0 + 1):
@@ -333,6 +340,8 @@ def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mas
                 while p != EMPTY:
                     if (I[p, CX] == x and I[p, CX + 1] == y and I[p, CX + 2] == z and p != c and not I[p, DONE]
                             and (not newer_only or p > c)):
+                        prefetch_row(F, p, T0)
+                        prefetch_row(F, p, TLAND)
                         cand[n] = p
                         n += 1
                     p = I[p, NXT]
@@ -342,13 +351,13 @@ def gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, I, head, cand, mas
 @njit(**HOT)
 def gather_small(S, c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, n):
     """``gather_block`` over a block of the small cells' table."""
-    return gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, S.I, S.head, S.cand, S.pi[MASK], 0, n)
+    return gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, S.F, S.I, S.head, S.cand, S.pi[MASK], 0, n)
 
 
 @njit(**HOT)
 def gather_large(S, c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, n):
     """``gather_block`` over a block of the large cells' table."""
-    return gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, S.I, S.head, S.cand, S.pi[MASK_LARGE],
+    return gather_block(c, lo0, hi0, lo1, hi1, lo2, hi2, newer_only, S.F, S.I, S.head, S.cand, S.pi[MASK_LARGE],
                         S.pi[LARGE_BASE], n)
 
 

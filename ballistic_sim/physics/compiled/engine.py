@@ -31,7 +31,7 @@ it (m/s); by default each rebuild sets it to the airborne bombs' mean (cells.set
 plume that rises as a whole crosses cells only by its spread.
 
 Memory, per particle (about 0.75 kB; N = 2e6 needs ~1.5 GB plus the collision rows): state F 80 B
-and I 104 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
+and I 64 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
 bucket heads 16-32 B (int64, load 1/4 to 1/2, cells only) or the column-wise copy of the airborne
 anchors 88 B (all pairs only), the event queue ~105 B a slot (64 B row, 16 B key, 16 B for its bucket's copy, 8 B free list, chunk links; queue.py) with at
 least 4 slots per bomb (deposit, crossing, pending contacts, outdated rows not yet popped); when it is
@@ -219,9 +219,13 @@ class CompiledEngine:
 
     def _retry(self, status: int) -> bool:
         """After OVERFLOW (a push found the queue full) or a filled knot pool (drag), start again with
-        twice the queue or four times the pool (advance then catches up); False for any other outcome."""
+        twice the queue or four times the pool; after RANGE (a bomb more than 2**30 cells from the
+        origin: a scene of tiny bombs flung far), with all pairs, which gives the same events (advance
+        then catches up); False for any other outcome."""
         if status == loop.OVERFLOW:
             self._capacity *= 2
+        elif status == loop.RANGE:
+            self.broadphase = "none"
         elif self._flights_failed(self._S.flight):
             self.pool_rows *= 4
         else:
@@ -283,7 +287,7 @@ class CompiledEngine:
     @property
     def n_collisions(self) -> np.ndarray:
         """(N,) int64: each bomb's collisions so far (a view, live while the run goes on)."""
-        return self._S.I[:, L.NCOLL] if self._S is not None else np.zeros(len(self.initial), np.int64)
+        return self._S.I[:, L.NCOLL].astype(np.int64) if self._S is not None else np.zeros(len(self.initial), np.int64)
 
     def _compiled_flight(self):
         """The flight model the loop is compiled for: the parabola itself, or fresh drag flights (the

@@ -1,7 +1,8 @@
 """Column layout of the compiled engine's arrays (one module, so the others agree on it).
 
-Particle state is two 2-D arrays, one row per particle: ``F`` (float64) and ``I`` (int64): a particle's
-fields share one or two cache lines. The loop and its helpers take them, with every other array of the
+Particle state is two 2-D arrays, one row per particle: ``F`` (float64, 80 B: two cache lines) and ``I``
+(int32, padded to 64 B and aligned: one line, so a gather's walk and a relink touch one line per bomb;
+issue 18). The loop and its helpers take them, with every other array of the
 run, in one bundle (``state.State``); they are compiled without NRT (kernels.FLAT), so passing arrays
 costs no reference counting.
 """
@@ -19,7 +20,8 @@ FA_ROWS = F_FIELDS + 1
 # anchor is not a collision), crossing version, booked cell, bucket list links and slot, place in the
 # airborne list, a scratch mark, collisions so far
 VER, STATUS, PARTNER, CVER, CX, CY, CZ, NXT, PRV, SLOT, AIRPOS, DONE, NCOLL = range(13)
-I_COLUMNS = 13
+I_COLUMNS = 16  # 13 used; int32 and padded: a row is one 64-byte cache line (state.aligned_zeros)
+I_TYPE = 'int32'  # ids, versions, cells and slots all stay far below 2**31
 # float parameters (pf): restitution, collapse guard, clock origin, frame rebuild interval, frame
 # reference time, cell sizes, adaptive cells (cells.adapt_cells): bounds of the cell size and
 # THETA / sqrt(cell size) (0: THETA fixed); HORIZON: the loop pauses before an event after it (engine
@@ -44,9 +46,11 @@ N_ROWS, N_LOG = 9, 10
 # (MARK_CROSSINGS, MARK_TESTS: CROSSINGS and PAIR_TESTS at the last rebuild, for adapt_cells;
 # AXIS_CROSSINGS + axis: crossings of x, y, z faces, and MARK_AXIS + axis their counts at the last rebuild;
 # PURGED: outdated heap rows dropped before they were popped, loop.purge; RELINES: the envelope events of
-# a flight model whose lines only bound its trajectories, cells.schedule_reline)
-MARK_CROSSINGS, MARK_TESTS, AXIS_CROSSINGS, MARK_AXIS, PURGED, RELINES = 11, 12, 13, 16, 19, 20
-N_COUNTERS = 21
+# a flight model whose lines only bound its trajectories, cells.schedule_reline; OFF_GRID: bombs placed
+# beyond CELL_RANGE cells of the origin, which int32 cell coordinates cannot hold: the loop stops, loop.RANGE)
+MARK_CROSSINGS, MARK_TESTS, AXIS_CROSSINGS, MARK_AXIS, PURGED, RELINES, OFF_GRID = 11, 12, 13, 16, 19, 20, 21
+N_COUNTERS = 22
+CELL_RANGE = float(1 << 30)  # leaves 2**30 cells of crossings until the next rebuild places a bomb again
 # collision rows (``rows``, one per collision in processing order): its time on the engine clock and
 # absolute, contact point, unit normal (i -> j), approach speed, energy lost, C_R applied, then the
 # positions, the velocities before and the velocities after of i and of j (3 columns each)

@@ -30,11 +30,12 @@ from .cells import too_coarse
 from .handlers import on_burst, on_collision, on_crossing, on_deposit, resolve
 from .kernels import FLAT, INLINE
 from .layout import (ADAPT, AIRBORNE, BURST, CELLS, COLLISION, COLLISIONS_ON, CROSSING, CROSSINGS, CVER, DEPOSIT,
-                     DUPLICATES, FRAME_T, HORIZON, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, PROCESSED, PURGED, STALE, STALE_CROSSINGS,
+                     DUPLICATES, F_COLUMNS, FRAME_T, HORIZON, MAX_EVENTS, N_AIR, N_LOG, N_ROWS, OFF_GRID, PROCESSED, PURGED, STALE, STALE_CROSSINGS,
                      STATUS, THETA, VER)
-from .queue import COUNT, FREE, HEADER, OVER, gather, pop, push, spread
+from .prefetch import prefetch_row
+from .queue import COUNT, FREE, HEADER, NEAR, OVER, gather, pop, push, spread
 
-OK, STORM, OVERFLOW, ROOM, GROW, PAUSE = 0, 1, 2, 3, 4, 5
+OK, STORM, OVERFLOW, ROOM, GROW, PAUSE, RANGE = 0, 1, 2, 3, 4, 5, 6
 outdated_compiled = njit(**INLINE)(outdated)
 
 
@@ -45,6 +46,28 @@ def stale(I, kind, a, b, va, vb):
     if kind == CROSSING:
         return I[a, CVER] != va or I[a, STATUS] != AIRBORNE
     return outdated_compiled(kind, a, b, va, vb, I[:, VER])
+
+
+@njit(**INLINE)
+def prefetch_next(S):
+    """Start the misses of the next event's particle rows while this one is handled: the next row (the
+    queue's root; queue.pop prefetched it one pop ago, as the earliest child of the root then) names
+    them. Only a hint: a push before it changes nothing but what was fetched."""
+    h, qsize = S.h, S.qsize
+    if qsize[NEAR] == 0:
+        return
+    s = np.int64(S.hk[0, 1])
+    kind = h[s, 1]
+    if kind == CROSSING or kind == COLLISION:
+        a = np.int64(h[s, 2])
+        prefetch_row(S.I, a, 0)
+        prefetch_row(S.F, a, 0)
+        prefetch_row(S.F, a, F_COLUMNS - 1)
+        if kind == COLLISION:
+            b = np.int64(h[s, 3])
+            prefetch_row(S.I, b, 0)
+            prefetch_row(S.F, b, 0)
+            prefetch_row(S.F, b, F_COLUMNS - 1)
 
 
 @njit(**FLAT)
@@ -88,6 +111,8 @@ def run(S):
     while qsize[COUNT] > 0:
         if qsize[OVER]:  # a push found the heap full: the engine runs again with a larger one
             return OVERFLOW, 0.0
+        if cnt[OFF_GRID]:  # a bomb beyond the cells' coordinates: the engine runs again with all pairs
+            return RANGE, 0.0
         if 4 * qsize[COUNT] > 3 * S.h.shape[0]:  # drop the outdated rows first; grow only if still over half full
             purge(S)
             if 2 * qsize[COUNT] > S.h.shape[0]:
@@ -95,6 +120,7 @@ def run(S):
         if cnt[N_LOG] == S.log_kind.shape[0] or cnt[N_ROWS] == S.rows.shape[0]:
             return ROOM, 0.0
         t, kind, a, b, va, vb, t_ref, tau = pop(S.h, S.hk, qsize)
+        prefetch_next(S)
         if t > pf[HORIZON]:
             push(S.h, S.hk, qsize, t, kind, a, b, va, vb, t_ref, tau)
             return PAUSE, 0.0

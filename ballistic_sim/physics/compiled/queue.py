@@ -416,4 +416,12 @@ def pop(h, hk, size):
         s1 = np.int64(hk[0, 1])  # the next pop's row (64 B, on one or two lines): in flight meanwhile
         prefetch_row(h, s1, 0)
         prefetch_row(h, s1, WIDTH - 1)
+        if n > 1:  # and the one after it, most likely (the earliest child): the loop reads the next row's
+            c, ct = 1, hk[1, 0]  # particles one pop ahead (loop.prefetch_next)
+            for j in range(2, min(5, n)):
+                if hk[j, 0] < ct:
+                    c, ct = j, hk[j, 0]
+            s2 = np.int64(hk[c, 1])
+            prefetch_row(h, s2, 0)
+            prefetch_row(h, s2, WIDTH - 1)
     return top

@@ -43,6 +43,14 @@ class State(NamedTuple):
     dup: np.ndarray  # the last no-op contact (t, a, b, va, vb, t_ref, tau): an identical row next is its copy
 
 
+def aligned_zeros(shape: tuple[int, int], dtype: np.dtype, line: int = 64) -> np.ndarray:
+    """Zeros whose rows start on cache lines (a row of ``line`` bytes is then one line)."""
+    n = shape[0] * shape[1]
+    buf = np.zeros(n + line // dtype.itemsize, dtype)
+    skip = (-buf.ctypes.data % line) // dtype.itemsize
+    return buf[skip:skip + n].reshape(shape)
+
+
 def table_size(n: int) -> int:
     """Buckets of the cells' hash table: a power of two >= 2n (load <= 1/2)."""
     return 1 << max(10, int(2 * max(n, 1) - 1).bit_length())
@@ -64,7 +72,7 @@ def new_state(initial, config, flight, *, capacity: int, origin: float, cells: b
     F[:, L.RAD] = 0.5 * initial.diameter
     F[:, L.MASS] = initial.mass
     F[:, L.TLAND] = np.inf
-    I = np.zeros((n, L.I_COLUMNS), dtype=np.int64)
+    I = aligned_zeros((n, L.I_COLUMNS), np.dtype(L.I_TYPE))
     I[:, [L.PARTNER, L.NXT, L.PRV, L.SLOT]] = L.EMPTY
     n_large = int(np.count_nonzero(0.5 * initial.diameter > r_split)) if cells else 0  # as F[:, RAD] below
     buckets, buckets_large = (table_size(n - n_large), table_size(n_large) if n_large else 1) if cells else (1, 1)
