@@ -129,6 +129,9 @@ def main() -> None:
         print(json.dumps(worker(p, b, args.mode, args.inner, args.segment)))
         return
     scenes = args.scene or ["20x100", "200x100", "2000x10"]
+    trees = 1 + (0 if args.baseline == "none" else len(args.baseline.split(",")))
+    if args.side_by_side and trees > (os.cpu_count() or 1):
+        ap.error(f"--side-by-side runs {trees} trees at once, a core each: this machine has {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory() as tmp:
         sources = {"current": ROOT}
         if args.baseline != "none":

@@ -316,8 +316,9 @@ def test_bombs_beyond_the_cells_coordinates_run_with_all_pairs(segment):
                            velocity=np.array([[1.0, 0.0, 10.0], [-1.0, 0.0, 10.0], [0.0, 0.0, 10.0]]),
                            diameter=np.full(3, 1e-4), density=np.full(3, 2500.0))
     config = EngineConfig()
-    ref = [_event_key(e) for e in Engine(initial, config).events()]
-    assert any(isinstance(e, CollisionEvent) for e in Engine(initial, config).events())
+    events = list(Engine(initial, config).events())
+    ref = [_event_key(e) for e in events]
+    assert any(isinstance(e, CollisionEvent) for e in events)
     engine = CompiledEngine(initial, config, "cells")
     if segment:
         horizon = 0.0

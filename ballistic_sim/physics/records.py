@@ -57,7 +57,7 @@ class Recorder:
             "impact_speed": speed,
             "impact_energy": 0.5 * mass * speed**2,
             "distance": np.hypot(landing[:, 0], landing[:, 1]),
-            "n_collisions": self.engine.n_collisions.copy(),
+            "n_collisions": self.engine.n_collisions.astype(np.int64),
         }
         columns = {k: columns[k] for k in DEPOSIT_COLUMNS}
         columns.update(self.engine.config.ground.columns(self._where, landing[:, :3], landing[:, 3:]))

@@ -132,15 +132,18 @@ def link(i, I, head, mask, base):
     head[s] = i
 
 
+@njit(**INLINE)
+def table(S, i):
+    """(mask, base) of the bucket table of i's class: ``head`` holds the small cells' table, then the
+    large cells' from LARGE_BASE (one array, so the state bundle that every call passes does not grow)."""
+    return (S.pi[MASK_LARGE], S.pi[LARGE_BASE]) if large(S, i) else (S.pi[MASK], 0)
+
+
 @njit(**HOT)
 def book(S, i):
-    """Link i into the bucket list of its cell, in its class's table (``head`` holds the small cells'
-    table, then the large cells' from LARGE_BASE: one array, so the state bundle that every call
-    passes does not grow)."""
-    if large(S, i):
-        link(i, S.I, S.head, S.pi[MASK_LARGE], S.pi[LARGE_BASE])
-    else:
-        link(i, S.I, S.head, S.pi[MASK], 0)
+    """Link i into the bucket list of its cell, in its class's table."""
+    mask, base = table(S, i)
+    link(i, S.I, S.head, mask, base)
 
 
 @njit(**FLAT)
@@ -275,10 +278,9 @@ def cross(S, i, axis, direction):
         y += direction
     else:
         z += direction
-    if large(S, i):  # the new cell's head (link reads it) and, small, the new layer's come in meanwhile
-        prefetch(S.head, S.pi[LARGE_BASE] + bucket(x, y, z, S.pi[MASK_LARGE]))
-    else:
-        prefetch(S.head, bucket(x, y, z, S.pi[MASK]))
+    mask, base = table(S, i)  # the new cell's head (link reads it) and, small, the new layer's come in meanwhile
+    prefetch(S.head, base + bucket(x, y, z, mask))
+    if not large(S, i):
         lo0, hi0, lo1, hi1, lo2, hi2 = layer(x, y, z, axis, direction)
         prefetch_heads(lo0, hi0, lo1, hi1, lo2, hi2, S.head, S.pi[MASK], 0)
     unlink(i, S.I, S.head)

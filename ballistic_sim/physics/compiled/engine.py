@@ -30,7 +30,7 @@ crossings of an aging frame, see loop.py). The grid's velocity in that frame: ``
 it (m/s); by default each rebuild sets it to the airborne bombs' mean (cells.set_grid_velocity), so a
 plume that rises as a whole crosses cells only by its spread.
 
-Memory, per particle (about 0.75 kB; N = 2e6 needs ~1.5 GB plus the collision rows): state F 80 B
+Memory, per particle (about 0.7 kB; N = 2e6 needs ~1.5 GB plus the collision rows): state F 80 B
 and I 64 B (layout.py), landing records 64 B, airborne list and candidate buffer 16 B, burst order 8 B,
 bucket heads 16-32 B (int64, load 1/4 to 1/2, cells only) or the column-wise copy of the airborne
 anchors 88 B (all pairs only), the event queue ~105 B a slot (64 B row, 16 B key, 16 B for its bucket's copy, 8 B free list, chunk links; queue.py) with at
@@ -175,7 +175,7 @@ class CompiledEngine:
                 raise RuntimeError("run() after advance(): the run is being handed out in segments")
             segment = self.advance(math.inf)
             self.result = CompiledRun(landing=self.landing, collision_rows=segment.collision_rows,
-                                      collision_pairs=segment.collision_pairs, n_collisions=self.n_collisions.copy(),
+                                      collision_pairs=segment.collision_pairs, n_collisions=self.n_collisions.astype(np.int64),
                                       log_kind=segment.log_kind, log_ref=segment.log_ref, counters=self.counters)
         return self.result
 
@@ -286,8 +286,9 @@ class CompiledEngine:
 
     @property
     def n_collisions(self) -> np.ndarray:
-        """(N,) int64: each bomb's collisions so far (a view, live while the run goes on)."""
-        return self._S.I[:, L.NCOLL].astype(np.int64) if self._S is not None else np.zeros(len(self.initial), np.int64)
+        """(N,) each bomb's collisions so far: a view of the int32 column, live while the run goes on (callers
+        that keep it copy it, as int64: ``astype``)."""
+        return self._S.I[:, L.NCOLL] if self._S is not None else np.zeros(len(self.initial), np.int64)
 
     def _compiled_flight(self):
         """The flight model the loop is compiled for: the parabola itself, or fresh drag flights (the

@@ -21,7 +21,7 @@ FA_ROWS = F_FIELDS + 1
 # airborne list, a scratch mark, collisions so far
 VER, STATUS, PARTNER, CVER, CX, CY, CZ, NXT, PRV, SLOT, AIRPOS, DONE, NCOLL = range(13)
 I_COLUMNS = 16  # 13 used; int32 and padded: a row is one 64-byte cache line (state.aligned_zeros)
-I_TYPE = 'int32'  # ids, versions, cells and slots all stay far below 2**31
+I_TYPE = 'int32'  # ids, versions and slots stay far below 2**31; cell coordinates are guarded (CELL_RANGE)
 # float parameters (pf): restitution, collapse guard, clock origin, frame rebuild interval, frame
 # reference time, cell sizes, adaptive cells (cells.adapt_cells): bounds of the cell size and
 # THETA / sqrt(cell size) (0: THETA fixed); HORIZON: the loop pauses before an event after it (engine

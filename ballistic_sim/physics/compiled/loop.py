@@ -49,6 +49,14 @@ def stale(I, kind, a, b, va, vb):
 
 
 @njit(**INLINE)
+def prefetch_bomb(S, i):
+    """The lines of bomb i's rows: its I row (one line) and its F row (both lines)."""
+    prefetch_row(S.I, i, 0)
+    prefetch_row(S.F, i, 0)
+    prefetch_row(S.F, i, F_COLUMNS - 1)
+
+
+@njit(**INLINE)
 def prefetch_next(S):
     """Start the misses of the next event's particle rows while this one is handled: the next row (the
     queue's root; queue.pop prefetched it one pop ago, as the earliest child of the root then) names
@@ -59,15 +67,9 @@ def prefetch_next(S):
     s = np.int64(S.hk[0, 1])
     kind = h[s, 1]
     if kind == CROSSING or kind == COLLISION:
-        a = np.int64(h[s, 2])
-        prefetch_row(S.I, a, 0)
-        prefetch_row(S.F, a, 0)
-        prefetch_row(S.F, a, F_COLUMNS - 1)
-        if kind == COLLISION:
-            b = np.int64(h[s, 3])
-            prefetch_row(S.I, b, 0)
-            prefetch_row(S.F, b, 0)
-            prefetch_row(S.F, b, F_COLUMNS - 1)
+        prefetch_bomb(S, np.int64(h[s, 2]))
+    if kind == COLLISION:
+        prefetch_bomb(S, np.int64(h[s, 3]))
 
 
 @njit(**FLAT)
